@@ -16,6 +16,7 @@ import numpy as np
 from rotor_sim.integrators import as_state, make_rk4, make_rk4_batch, rk4_held
 from rotor_sim.params import TwinParams
 from rotor_sim.plant import N_PLANT, pack_plant
+from rotor_sim.shaft import Shaft
 from rotor_sim.trajectory import Trajectory
 
 from .pd_law import SampledPD, law_vector, pd_currents, pole_currents
@@ -33,17 +34,21 @@ def _check_periods(n_periods) -> int:
 def _run(p: TwinParams, state0, n_periods, phase0, step_period):
     n = _check_periods(n_periods)
     T = p.control_period_s
-    omega = p.rotor.spin_speed_rad_s
+    shaft = Shaft(p.rotor.spin_speed_rad_s, T, phase0)
     s = as_state(np.zeros(4) if state0 is None else state0)
     out = np.empty((n + 1, 4))
     cur = np.full((n + 1, 4), np.nan)
+    phase = np.empty(n + 1)
     out[0] = s
     P = pack_plant(p)
     for k in range(n):
-        cur[k] = step_period(k, s, phase0 + omega * k * T, P)
+        phase[k] = shaft.phase
+        cur[k] = step_period(k, s, shaft.phase, P)
+        shaft.advance()
         out[k + 1] = s
+    phase[n] = shaft.phase
     t = np.arange(n + 1) * T
-    return Trajectory(t=t, state=out, phase=phase0 + omega * t, omega=np.full(n + 1, omega),
+    return Trajectory(t=t, state=out, phase=phase, omega=np.full(n + 1, shaft.omega),
                       currents=cur, air_gap_m=p.amb.air_gap_m)
 
 

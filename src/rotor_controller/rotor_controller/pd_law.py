@@ -12,9 +12,8 @@ de-energised), ``bias_only`` is [I0, 0, 0].
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
+from rotor_sim.delay_line import DelayLine
 from rotor_sim.groups import effective_bias, effective_gains
 from rotor_sim.jit import njit
 from rotor_sim.params import TwinParams
@@ -49,16 +48,16 @@ class SampledPD:
     """
 
     def __init__(self, G, delay: int = 0):
-        if int(delay) != delay or delay < 0:
-            raise ValueError(f"delay: expected a whole number of control periods >= 0, got {delay!r}")
         self.G = np.asarray(G, dtype=np.float64)
-        self.delay = int(delay)
-        self._line: deque[np.ndarray] = deque([np.full(4, self.G[0])] * self.delay)
+        self.line = DelayLine(delay, np.full(4, self.G[0]))
+
+    @property
+    def delay(self) -> int:
+        return self.line.delay
 
     def command(self, state) -> np.ndarray:
         """Currents computed from a sample, without the delay line."""
         return pole_currents(state, self.G)
 
     def sample(self, state) -> np.ndarray:
-        self._line.append(self.command(state))
-        return self._line.popleft()
+        return self.line.push(self.command(state))

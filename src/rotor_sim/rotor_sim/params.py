@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
@@ -133,7 +134,7 @@ class TwinParams:
         """Integrator steps per control period (exact integer, checked at construction)."""
         return int(round(self.control_period_s / self.numerics.step_s))
 
-    def replace(self, **changes: Mapping[str, Any]) -> "TwinParams":
+    def replace(self, **changes: Mapping[str, Any]) -> TwinParams:
         """A copy with ``section={field: value}`` changes applied and validated."""
         return from_dict(changes, base=self)
 

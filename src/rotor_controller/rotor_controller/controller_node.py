@@ -1,0 +1,130 @@
+"""``controller_node``: PD pole currents for every displacement sample.
+
+Each answer on /amb/coil_currents carries the stamp of the displacement sample it answers,
+so the simulator can pair them (lockstep) and measure the round trip.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, Vector3Stamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rotor_sim.linear_analysis import stability
+from rotor_sim.ros_convert import currents_msg, diagnostic, ns_from_stamp
+from rotor_sim.ros_main import run_node
+from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
+from sensor_msgs.msg import JointState
+
+from .derivative_filter import FilteredDerivative
+from .pd_law import law_vector, pole_currents
+
+OPTIONS = (
+    Option("velocity_source", "measured", "", "measured: /rotor/velocity; filtered_derivative: differentiate "
+           "/rotor/displacement through a first-order filter", choices=("measured", "filtered_derivative")),
+    Option("derivative_cutoff_hz", 200.0, "Hz", "cut-off of the derivative filter", 0.1, 1e6),
+    Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
+)
+LIVE = frozenset({"controller.mode", "controller.kp_a_per_m", "controller.kd_as_per_m", "amb.bias_current_a"})
+PENDING_MAX = 1000  # displacement samples kept while waiting for their velocity
+
+
+class ControllerNode(Node):
+    def __init__(self):
+        super().__init__("rotor_controller")
+        self.params = declare_twin_params(self)
+        self.opt = declare_options(self, OPTIONS)
+        self.G = law_vector(self.params)
+        pole_currents((0.0, 0.0, 0.0, 0.0), self.G)  # compile the law now, not on the first sample
+        self.filters = [FilteredDerivative(self.params.control_period_s, self.opt["derivative_cutoff_hz"])
+                        for _ in range(2)]
+        self.pending: dict[int, tuple] = {}
+        self.velocity: dict[int, tuple[float, float]] = {}
+        self.answered = 0
+        self.dropped = 0
+        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.create_publisher(JointState, "/amb/coil_currents", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
+        self.create_subscription(Vector3Stamped, "/rotor/velocity", self.on_velocity, qos)
+        on_set_validator(self, OPTIONS, lambda: self.params, LIVE, self.apply_changes)
+        self.create_timer(1.0, self.publish_diagnostics)
+        report = stability(self.params)
+        if not report.stable:
+            self.get_logger().error("linearised loop is unstable: " + "; ".join(report.reasons))
+
+    def _bad(self, topic: str, what: str) -> None:
+        self.dropped += 1
+        self.get_logger().warning(f"{topic}: dropped sample: {what}", throttle_duration_sec=1.0)
+
+    def on_displacement(self, msg: PointStamped):
+        """Answer a displacement sample (once its velocity is known, in ``measured`` mode)."""
+        x, y = msg.point.x, msg.point.y
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return self._bad("/rotor/displacement", f"non-finite x={x}, y={y}")
+        k = ns_from_stamp(msg.header.stamp)
+        if self.opt["velocity_source"] == "filtered_derivative":
+            vx, vy = self.filters[0].update(x), self.filters[1].update(y)
+            return self.answer(msg.header.stamp, x, y, vx, vy)
+        if k in self.velocity:
+            vx, vy = self.velocity.pop(k)
+            return self.answer(msg.header.stamp, x, y, vx, vy)
+        self.pending[k] = (msg.header.stamp, x, y)
+        self._trim()
+
+    def on_velocity(self, msg: Vector3Stamped):
+        vx, vy = msg.vector.x, msg.vector.y
+        if not (math.isfinite(vx) and math.isfinite(vy)):
+            return self._bad("/rotor/velocity", f"non-finite vx={vx}, vy={vy}")
+        if self.opt["velocity_source"] != "measured":
+            return
+        k = ns_from_stamp(msg.header.stamp)
+        if k in self.pending:
+            stamp, x, y = self.pending.pop(k)
+            return self.answer(stamp, x, y, vx, vy)
+        self.velocity[k] = (vx, vy)
+        self._trim()
+
+    def _trim(self):
+        for d in (self.pending, self.velocity):
+            while len(d) > PENDING_MAX:
+                d.pop(next(iter(d)))
+
+    def answer(self, stamp, x, y, vx, vy):
+        self.pub.publish(currents_msg(stamp, pole_currents((x, y, vx, vy), self.G)))
+        self.answered += 1
+
+    def apply_changes(self, candidate, opts):
+        if "qos_depth" in opts:
+            return "qos_depth: cannot change while running"
+        report = stability(candidate)
+        if not report.stable:
+            return "refused, the linearised loop would be unstable: " + "; ".join(report.reasons)
+        self.params = candidate
+        self.G = law_vector(candidate)
+        self.opt.update(opts)
+        if "derivative_cutoff_hz" in opts:
+            self.filters = [FilteredDerivative(candidate.control_period_s, opts["derivative_cutoff_hz"])
+                            for _ in range(2)]
+        self.get_logger().info(f"law now mode={candidate.controller.mode} I0={self.G[0]:g} A "
+                               f"kp={self.G[1]:g} A/m kd={self.G[2]:g} A s/m")
+        return None
+
+    def publish_diagnostics(self):
+        values = {"answered": self.answered, "dropped_messages": self.dropped,
+                  "mode": self.params.controller.mode, "bias_current_a": float(self.G[0]),
+                  "kp_a_per_m": float(self.G[1]), "kd_as_per_m": float(self.G[2])}
+        level = "WARN" if self.dropped else "OK"
+        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_controller: PD law",
+                                         "rotor_controller", level, "running", values))
+
+
+def main(args=None):
+    return run_node(ControllerNode, "controller_node", __doc__, OPTIONS, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

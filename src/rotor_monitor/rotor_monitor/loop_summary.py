@@ -1,0 +1,48 @@
+"""Running summary of the twin's motion (pure): peak r/c0, rub, sample rate."""
+
+from __future__ import annotations
+
+import math
+
+
+class LoopSummary:
+    """Accumulates displacement samples; :meth:`window` reports and restarts the window."""
+
+    def __init__(self, air_gap_m: float):
+        self.c0 = air_gap_m
+        self.total = 0
+        self.rub_samples = 0
+        self.peak_rho = 0.0
+        self.bad = 0
+        self._win_n = 0
+        self._win_peak = 0.0
+        self._win_rub = False
+        self.first_t = None
+        self.last_t = None
+
+    def add(self, t: float, x: float, y: float) -> None:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self.bad += 1
+            return
+        rho = math.hypot(x, y) / self.c0
+        self.total += 1
+        self._win_n += 1
+        self.peak_rho = max(self.peak_rho, rho)
+        self._win_peak = max(self._win_peak, rho)
+        if rho > 1.0:
+            self.rub_samples += 1
+            self._win_rub = True
+        self.first_t = t if self.first_t is None else self.first_t
+        self.last_t = t
+
+    def window(self, wall_s: float) -> dict:
+        out = {"peak_rho": self._win_peak, "rub": self._win_rub,
+               "sample_rate_hz": self._win_n / wall_s if wall_s > 0 else 0.0}
+        self._win_n, self._win_peak, self._win_rub = 0, 0.0, False
+        return out
+
+    def totals(self) -> dict:
+        return {"samples": self.total, "peak_rho": self.peak_rho, "rub": self.rub_samples > 0,
+                "rub_fraction": self.rub_samples / self.total if self.total else 0.0,
+                "non_finite_samples": self.bad,
+                "sim_time_s": (self.last_t - self.first_t) if self.total else 0.0}

@@ -1,0 +1,81 @@
+"""``monitor_node``: watches the twin's state topics and summarises them on /diagnostics.
+
+Once a second it publishes the peak radial displacement over the air gap, whether the rotor
+touched the stator, and the loop rate.  A missing simulator is reported as STALE.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rotor_sim.ros_convert import diagnostic, ns_from_stamp
+from rotor_sim.ros_main import run_node
+from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
+
+from .loop_summary import LoopSummary
+
+OPTIONS = (
+    Option("summary_period_s", 1.0, "s", "wall time between /diagnostics summaries", 0.05, 3600.0),
+    Option("stale_after_s", 2.0, "s", "report STALE when no displacement arrived for this long", 0.1, 3600.0),
+    Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
+    Option("summary_file", "", "", "write the run's summary (JSON) here on exit; empty = do not"),
+)
+
+
+class MonitorNode(Node):
+    def __init__(self):
+        super().__init__("rotor_monitor")
+        self.params = declare_twin_params(self)
+        self.opt = declare_options(self, OPTIONS)
+        self.summary = LoopSummary(self.params.amb.air_gap_m)
+        self.last_rx = None
+        self.last_report = time.monotonic()
+        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
+        on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
+        self.timer = self.create_timer(self.opt["summary_period_s"], self.report)
+
+    def on_displacement(self, msg: PointStamped):
+        """Accumulate one sample."""
+        self.summary.add(ns_from_stamp(msg.header.stamp) * 1e-9, msg.point.x, msg.point.y)
+        self.last_rx = time.monotonic()
+
+    def report(self):
+        """Publish the once-a-second summary."""
+        now = time.monotonic()
+        win = self.summary.window(now - self.last_report)
+        self.last_report = now
+        if self.last_rx is None or now - self.last_rx > self.opt["stale_after_s"]:
+            level, text = "STALE", "no displacement from the simulator"
+        elif win["rub"]:
+            level, text = "WARN", f"rub: peak r/c0 = {win['peak_rho']:.3f}"
+        else:
+            level, text = "OK", f"no rub: peak r/c0 = {win['peak_rho']:.3f}"
+        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_monitor: motion", "rotor_monitor",
+                                         level, text, win))
+
+    def apply_changes(self, candidate, opts):
+        if set(opts) - {"stale_after_s"}:
+            return f"{', '.join(sorted(set(opts) - {'stale_after_s'}))}: cannot change while running"
+        self.opt.update(opts)
+        return None
+
+    def on_exit(self):
+        if self.opt["summary_file"]:
+            with open(self.opt["summary_file"], "w") as fh:
+                json.dump(self.summary.totals(), fh, indent=2)
+
+
+def main(args=None):
+    return run_node(MonitorNode, "monitor_node", __doc__, OPTIONS, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""Message helpers shared by the nodes: stamps, the coil-current message, diagnostics."""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from sensor_msgs.msg import JointState
+
+#: Names of the four poles in /amb/coil_currents (JointState.name), in the law's order.
+POLE_NAMES = ("pole_1_pos_x", "pole_2_pos_y", "pole_3_neg_x", "pole_4_neg_y")
+STATE_FRAME = "amb_stator"  # displacement is measured from the bearing/stator centre
+
+
+def stamp_from_ns(ns: int) -> Time:
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def ns_from_stamp(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def period_ns(rate_hz: float) -> int:
+    """The control period in whole nanoseconds (sample k is stamped k × period)."""
+    return int(round(1e9 / rate_hz))
+
+
+def currents_msg(stamp, currents) -> JointState:
+    """Pole currents (A) as a JointState: one named entry per pole, the current in ``effort``."""
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = STATE_FRAME
+    msg.name = list(POLE_NAMES)
+    msg.effort = [float(c) for c in currents]
+    return msg
+
+
+def currents_from_msg(msg: JointState) -> list[float]:
+    """The four currents of a /amb/coil_currents message, or ValueError saying what is wrong."""
+    eff = list(msg.effort)
+    if len(eff) != 4:
+        raise ValueError(f"/amb/coil_currents: expected 4 currents in effort (poles {', '.join(POLE_NAMES)}), "
+                         f"got {len(eff)}")
+    if not all(math.isfinite(c) for c in eff):
+        raise ValueError(f"/amb/coil_currents: currents must be finite, got {eff}")
+    if msg.name and list(msg.name) != list(POLE_NAMES):
+        raise ValueError(f"/amb/coil_currents: names must be {list(POLE_NAMES)} (or empty), got {list(msg.name)}")
+    return eff
+
+
+LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR,
+          "STALE": DiagnosticStatus.STALE}
+
+
+def diagnostic(stamp, name: str, hardware_id: str, level: str, message: str, values: dict) -> DiagnosticArray:
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    st = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id=hardware_id)
+    st.values = [KeyValue(key=str(k), value=(f"{v:.9g}" if isinstance(v, float) else str(v)))
+                 for k, v in values.items()]
+    arr.status = [st]
+    return arr

@@ -1,0 +1,74 @@
+"""The ``main()`` shared by the three nodes: ``--help``, start-up errors, clean shutdown."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.task import Future
+
+try:  # rclpy 7.1 (Jazzy) ships the C++ events executor as experimental; it cuts the per-callback cost
+    from rclpy.experimental import EventsExecutor
+except ImportError:  # pragma: no cover
+    EventsExecutor = None
+
+from .params import ParameterError, describe_range, field_specs
+from .ros_params import Option
+
+
+def usage(prog: str, doc: str, options: Iterable[Option]) -> str:
+    lines = [f"usage: {prog} [--help] [--ros-args --params-file FILE [-p NAME:=VALUE ...]]", "",
+             (doc or "").strip(), "", "node options (ROS parameters):"]
+    for o in options:
+        lines.append(f"  {o.name:28s} default {o.default!r:12} {o.description}; accepted: {o.accepted()}")
+    lines.append("")
+    lines.append("twin parameters (ROS parameters 'section.field', shared by all nodes; docs/PARAMETERS.md):")
+    for sec, f in field_specs():
+        lines.append(f"  {sec + '.' + f.name:42s} {describe_range(f)}")
+    return "\n".join(lines)
+
+
+def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], args=None) -> int:
+    """Create the node, spin it until it is finished or shut down, then clean up.
+
+    A node may expose ``finished`` (an rclpy Future: spin until done) and ``on_exit()``
+    (called once, before the node is destroyed, e.g. to finish files).
+    """
+    argv = list(sys.argv if args is None else args)
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    if "-h" in own or "--help" in own:
+        print(usage(prog, doc, options))
+        return 0
+    rclpy.init(args=argv)
+    try:
+        node = factory()
+    except ParameterError as exc:
+        print(f"{prog}: parameter error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    import os
+
+    use_events = EventsExecutor is not None and os.environ.get("ROTOR_TWIN_EXECUTOR", "events") == "events"
+    executor = EventsExecutor() if use_events else SingleThreadedExecutor()
+    executor.add_node(node)
+    code = 0
+    finished = getattr(node, "finished", None) or Future()
+    try:
+        # short slices so that SIGINT/SIGTERM are handled promptly by every executor kind
+        while rclpy.ok() and not finished.done():
+            executor.spin_until_future_complete(finished, timeout_sec=0.2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():  # a real failure, not a callback cut short by the shutdown
+            code = 1
+            raise
+    finally:
+        on_exit = getattr(node, "on_exit", None)
+        if on_exit is not None:
+            on_exit()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,222 @@
+"""``sim_node``: integrates the rotor one control period per tick and publishes its state.
+
+Real time: a wall-clock timer paces the ticks (``real_time_factor``); each tick applies the
+newest currents received (zero-order hold), or the fail-safe once ``watchdog_periods``
+periods passed without any.  Lockstep: sample k is published and tick k runs when the
+controller's answer stamped k arrives, so a run is deterministic.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from .ros_convert import STATE_FRAME, currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
+from .ros_main import run_node
+from .ros_params import Option, declare_options, declare_twin_params, on_set_validator
+from .sim_engine import FAILSAFES, SimEngine
+from .sim_stats import SimStats
+
+OPTIONS = (
+    Option("lockstep", False, "", "wait for the controller's answer to each sample (deterministic)"),
+    Option("real_time_factor", 1.0, "1", "simulated seconds per wall second (real-time mode)", 0.01, 100.0),
+    Option("duration_s", 0.0, "s", "stop after this much simulated time (0 = run until stopped)", 0.0, 1e9),
+    Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages", 1, 1000000),
+    Option("failsafe", "bias_only", "", "currents applied when the watchdog fires", choices=FAILSAFES),
+    Option("speed_ramp_rad_s2", 0.0, "rad/s^2", "rate at which spin-speed changes are approached (0 = at once)",
+           0.0, 1e7),
+    Option("max_backlog_periods", 20, "1", "real time: a backlog longer than this is dropped (counted as "
+           "missed) instead of caught up in a burst", 1, 1000000),
+    Option("unbounded_rho", 10.0, "1", "r/c0 beyond which the motion is declared unbounded and stopped", 1.0, 1e6),
+    Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
+    Option("lockstep_resend_s", 0.5, "s", "republish a sample not answered within this wall time (lockstep, "
+           "and sample 0 in real time)", 0.01, 3600.0),
+    Option("wait_subscribers", 1, "1", "start once this many nodes subscribe to /rotor/displacement "
+           "(the controller, and the monitor if it records) and a controller publishes currents", 0, 100),
+    Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
+)
+LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__("rotor_sim")
+        self.params = declare_twin_params(self)
+        self.opt = declare_options(self, OPTIONS)
+        self.engine = SimEngine(self.params, unbounded_rho=self.opt["unbounded_rho"])
+        self.engine.warmup()
+        self.period_ns = period_ns(self.params.controller.rate_hz)
+        self.stats = SimStats(self.params.control_period_s)
+        self.finished = Future()
+        self.last_currents = self.engine.bias_currents.copy()
+        self.since_current = 0
+        self.failsafe_on = False
+        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
+        self.pub_disp = self.create_publisher(PointStamped, "/rotor/displacement", qos)
+        self.pub_vel = self.create_publisher(Vector3Stamped, "/rotor/velocity", qos)
+        self.pub_shaft = self.create_publisher(JointState, "/rotor/shaft", qos)
+        self.pub_contact = self.create_publisher(WrenchStamped, "/rotor/contact", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.create_subscription(JointState, "/amb/coil_currents", self.on_currents, qos)
+        on_set_validator(self, OPTIONS, lambda: self.params, LIVE, self.apply_changes)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.wall0 = None  # real time: wall clock of tick 0, set by the first answer
+        self.started = False  # sample 0 sent (once the peers are there)
+        self.create_timer(0.02, self.resend)
+        if not self.opt["lockstep"]:
+            self.create_timer(self.params.control_period_s / self.opt["real_time_factor"], self.on_timer)
+
+    # -- publishing ------------------------------------------------------------------------
+    def publish_sample(self):
+        """Publish sample k: the state at t_k, with /clock."""
+        e, k = self.engine, self.engine.k
+        stamp = stamp_from_ns(k * self.period_ns)
+        self.stats.sent(k, time.perf_counter())
+        self.pub_clock.publish(Clock(clock=stamp))
+        x, y, vx, vy = (float(v) for v in e.state)
+        d = PointStamped()
+        d.header.stamp, d.header.frame_id = stamp, STATE_FRAME
+        d.point.x, d.point.y = x, y
+        v = Vector3Stamped()
+        v.header = d.header
+        v.vector.x, v.vector.y = vx, vy
+        s = JointState(name=["shaft"], position=[e.shaft.phase], velocity=[e.shaft.omega])
+        s.header = d.header
+        fx, fy = e.contact()
+        c = WrenchStamped()
+        c.header = d.header
+        c.wrench.force.x, c.wrench.force.y = float(fx), float(fy)
+        for pub, msg in ((self.pub_disp, d), (self.pub_vel, v), (self.pub_shaft, s), (self.pub_contact, c)):
+            pub.publish(msg)
+
+    def publish_diagnostics(self):
+        e = self.engine
+        level, msg = "OK", "running"
+        if e.unbounded:
+            level, msg = "ERROR", f"motion unbounded (r/c0 > {e.unbounded_rho:g}): integration stopped"
+        elif self.failsafe_on:
+            level = "ERROR"
+            msg = f"watchdog: no coil currents for {self.since_current} periods, failsafe {self.opt['failsafe']}"
+        values = {"sim_time_s": e.k * self.params.control_period_s, "rho": e.rho, "rho_max": e.rho_max,
+                  "failsafe": self.failsafe_on, **self.stats.summary()}
+        self.pub_diag.publish(diagnostic(stamp_from_ns(e.k * self.period_ns), "rotor_sim: simulator", "rotor_sim",
+                                         level, msg, values))
+
+    # -- inputs ----------------------------------------------------------------------------
+    def on_currents(self, msg: JointState):
+        """Coil currents from the controller: validate, then apply or answer lockstep."""
+        try:
+            currents = np.array(currents_from_msg(msg))
+        except ValueError as exc:
+            self.stats.dropped += 1
+            self.get_logger().warning(f"dropped: {exc}", throttle_duration_sec=1.0)
+            return
+        k_ans = ns_from_stamp(msg.header.stamp) // self.period_ns
+        self.stats.answered(k_ans, time.perf_counter())
+        self.last_currents = currents
+        self.since_current = 0
+        if self.failsafe_on:
+            self.failsafe_on = False
+            self.get_logger().info("watchdog: coil currents resumed, failsafe released")
+            self.publish_diagnostics()
+        if self.finished.done():
+            return
+        if self.opt["lockstep"] and k_ans == self.engine.k:
+            self.engine.tick_lockstep(currents)
+            self.after_tick()
+        elif self.wall0 is None and not self.opt["lockstep"]:
+            self.wall0 = time.perf_counter()  # the loop is closed: start the real-time clock
+
+    def on_timer(self):
+        """Real time: run every tick that is due by the wall clock (catching up if late)."""
+        if self.wall0 is None:
+            return
+        now = time.perf_counter()
+        due = int((now - self.wall0) * self.opt["real_time_factor"] / self.params.control_period_s)
+        behind = due - self.engine.k
+        if behind > self.opt["max_backlog_periods"]:
+            # too late to catch up: drop the backlog (counted as missed) and re-anchor the clock
+            self.stats.overrun(behind - 1)
+            self.wall0 += (behind - 1) * self.params.control_period_s / self.opt["real_time_factor"]
+            due = self.engine.k + 1
+        while self.engine.k < due and not self.finished.done() and not self.engine.unbounded:
+            self.stats.tick_at(now, due - self.engine.k)
+            self.since_current += 1
+            if self.since_current > self.opt["watchdog_periods"] and not self.failsafe_on:
+                self.failsafe_on = True
+                self.get_logger().error(f"watchdog: no coil currents for {self.since_current - 1} periods; "
+                                        f"applying failsafe {self.opt['failsafe']}")
+                self.publish_diagnostics()
+            cur = (self.engine.failsafe_currents(self.opt["failsafe"], self.last_currents)
+                   if self.failsafe_on else self.last_currents)
+            self.engine.tick(cur)
+            self.after_tick()
+
+    def after_tick(self):
+        e = self.engine
+        if e.unbounded and not self.stats.unbounded_reported:
+            self.stats.unbounded_reported = True
+            self.get_logger().error(f"motion unbounded at t = {e.k * self.params.control_period_s:.4f} s; "
+                                    "integration stopped")
+            self.publish_diagnostics()
+            if self.opt["duration_s"] > 0:
+                self.finished.set_result(False)  # a bounded run ends here, flagged
+            return
+        self.publish_sample()
+        dur = self.opt["duration_s"]
+        if dur > 0 and e.k * self.params.control_period_s >= dur - 1e-12:
+            self.finished.set_result(True)
+
+    def resend(self):
+        """Lockstep: start once the peers are there; republish a sample whose answer is overdue."""
+        if not self.started:
+            if (self.pub_disp.get_subscription_count() >= self.opt["wait_subscribers"]
+                    and self.count_publishers("/amb/coil_currents") >= 1):
+                self.started = True
+                self.publish_sample()
+        elif (self.opt["lockstep"] or self.wall0 is None) and not self.engine.unbounded and \
+                self.stats.overdue(self.engine.k, time.perf_counter(), self.opt["lockstep_resend_s"]):
+            self.publish_sample()
+
+    def apply_changes(self, candidate, opts):
+        for key in ("lockstep", "qos_depth", "stats_file", "real_time_factor", "lockstep_resend_s",
+                    "wait_subscribers", "unbounded_rho"):
+            if key in opts:
+                return f"{key}: cannot change while running"
+        try:
+            ramp = opts.get("speed_ramp_rad_s2", self.opt["speed_ramp_rad_s2"])
+            if candidate.rotor.spin_speed_rad_s != self.params.rotor.spin_speed_rad_s or "speed_ramp_rad_s2" in opts:
+                self.engine.set_spin(candidate.rotor.spin_speed_rad_s, ramp)
+            self.engine.set_eccentricity(candidate.rotor.eccentricity_m)
+        except ValueError as exc:
+            return str(exc)
+        self.params = candidate
+        self.opt.update(opts)
+        return None
+
+    def on_exit(self):
+        path = self.opt["stats_file"]
+        if path:
+            doc = {"ticks": self.engine.k, "rho_max": self.engine.rho_max, "unbounded": self.engine.unbounded,
+                   "rub_periods": self.engine.rub_periods, **self.stats.summary(with_samples=True)}
+            with open(path, "w") as fh:
+                json.dump(doc, fh)
+
+
+def main(args=None):
+    return run_node(SimNode, "sim_node", __doc__, OPTIONS, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""Loop statistics of the simulator: round-trip latency, tick jitter, missed deadlines."""
+
+from __future__ import annotations
+
+import numpy as np
+
+RING = 4096  # samples whose send time is remembered for the round-trip latency
+
+
+class SimStats:
+    """Counts and timings the simulator reports on /diagnostics and in its stats file.
+
+    Round trip: wall time from publishing sample k to receiving currents stamped k.
+    Jitter: lateness of each real-time tick after its nominal wall time.  A *missed* period
+    is one that ran more than one period late (it was caught up in a burst).
+    """
+
+    def __init__(self, period_s: float):
+        self.period_s = period_s
+        self._sent = np.full(RING, np.nan)
+        self._sent_k = np.full(RING, -1, dtype=np.int64)
+        self.latencies: list[float] = []
+        self.lateness: list[float] = []
+        self.missed = 0
+        self.skipped = 0
+        self.dropped = 0
+        self.answers = 0
+        self.unbounded_reported = False
+        self._t0 = None
+
+    def sent(self, k: int, now: float) -> None:
+        i = k % RING
+        if self._sent_k[i] != k:
+            self._sent[i], self._sent_k[i] = now, k
+
+    def answered(self, k: int, now: float) -> None:
+        i = k % RING
+        if self._sent_k[i] == k and np.isfinite(self._sent[i]):
+            self.latencies.append(now - self._sent[i])
+            self._sent[i] = np.nan  # count each sample's first answer only
+        self.answers += 1
+
+    def overdue(self, k: int, now: float, timeout: float) -> bool:
+        i = k % RING
+        return self._sent_k[i] == k and np.isfinite(self._sent[i]) and now - self._sent[i] > timeout
+
+    def tick_at(self, now: float, backlog: int) -> None:
+        """A real-time tick runs at ``now`` with ``backlog`` ticks due (1 = on time)."""
+        if self._t0 is None:
+            self._t0 = now
+        if backlog > 1:
+            self.missed += 1
+        self.lateness.append((backlog - 1) * self.period_s)
+        self._t_last = now
+
+    def overrun(self, dropped: int) -> None:
+        """``dropped`` periods were skipped, not simulated, to get back to real time."""
+        self.missed += dropped
+        self.skipped += dropped
+
+    def summary(self, with_samples: bool = False) -> dict:
+        lat = np.array(self.latencies[-100000:]) if self.latencies else np.array([np.nan])
+        out = {
+            "answers": self.answers,
+            "dropped_messages": self.dropped,
+            "missed_periods": self.missed,
+            "skipped_periods": self.skipped,
+            "latency_p50_s": float(np.nanpercentile(lat, 50)),
+            "latency_p99_s": float(np.nanpercentile(lat, 99)),
+            "latency_max_s": float(np.nanmax(lat)),
+        }
+        if self._t0 is not None and len(self.lateness) > 1:
+            out["ticks_run"] = len(self.lateness)
+            out["wall_s"] = self._t_last - self._t0
+        if with_samples:
+            out["latencies_s"] = [float(v) for v in self.latencies[-100000:]]
+        return out
