@@ -7,7 +7,10 @@ import sys
 
 from rotor_sim.params import ParameterError
 
-from . import cli_params, cli_simulate
+import time
+from pathlib import Path
+
+from . import cli_params, cli_run, cli_simulate
 from .param_source import add_param_args, params_from_args
 
 
@@ -28,6 +31,26 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--ros-params", action="store_true",
                      help="the set as a ROS 2 parameters YAML file (for --params-file)")
 
+    sr = sub.add_parser("run", help="run the twin: simulator, controller and monitor nodes over DDS",
+                        description="Start the three nodes as separate processes over Fast DDS (what "
+                                    "ros2 launch does), headless, for a bounded simulated time; stop "
+                                    "them all on exit or on SIGINT/SIGTERM; exit non-zero when a node failed.")
+    add_param_args(sr)
+    sr.add_argument("--duration", type=float, default=10.0, metavar="S",
+                    help="simulated seconds (default 10)")
+    sr.add_argument("--lockstep", action="store_true",
+                    help="deterministic: the simulator waits for the controller each control period")
+    sr.add_argument("--out", metavar="DIR", default=None,
+                    help="output directory (created; default runs/<date-time>-<preset>)")
+    sr.add_argument("--real-time-factor", type=float, default=1.0, metavar="R",
+                    help="simulated seconds per wall second in real-time mode (default 1)")
+    sr.add_argument("--run-up", type=float, default=1.0, metavar="S",
+                    help="start at rest and run up to speed in S simulated seconds (default 1; 0 = start at speed)")
+    sr.add_argument("--domain-id", type=int, default=None, metavar="N",
+                    help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
+    sr.add_argument("--allow-unstable", action="store_true",
+                    help="run even when the linearised loop is unstable")
+
     ss = sub.add_parser("simulate", help="run the closed loop offline and summarise it",
                         description="Integrate the plant under the PD law offline with the same "
                                     "library the nodes use, and print a summary.")
@@ -45,6 +68,19 @@ def main(argv: list[str] | None = None) -> int:
         p, source = params_from_args(args)
         if args.command == "params":
             return cli_params.run(p, source, args.json, args.ros_params)
+        if args.command == "run":
+            if not (args.duration > 0):
+                raise ParameterError(f"--duration: expected a positive number of seconds, got {args.duration}")
+            if not (0.01 <= args.real_time_factor <= 100):
+                raise ParameterError(f"--real-time-factor: accepted 0.01 to 100, got {args.real_time_factor}")
+            if args.run_up < 0:
+                raise ParameterError(f"--run-up: expected >= 0 s, got {args.run_up}")
+            if args.domain_id is not None and not (0 <= args.domain_id <= 232):
+                raise ParameterError(f"--domain-id: accepted 0 to 232, got {args.domain_id}")
+            label = Path(args.config).stem if args.config else (args.preset or "default")
+            out = Path(args.out) if args.out else Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}"
+            return cli_run.run(p, source, args.duration, args.lockstep, out, args.real_time_factor, args.run_up,
+                               args.allow_unstable, args.domain_id)
         if args.command == "simulate":
             if not (args.duration > 0):
                 raise ParameterError(f"--duration: expected a positive number of seconds, got {args.duration}")

@@ -21,7 +21,7 @@ from .params import ParameterError, TwinParams
 #: name -> (description, SI changes, group changes)
 PRESETS: dict[str, tuple[str, dict[str, Any], dict[str, float]]] = {
     "default": ("the laboratory rig, PD control, 3,900 rpm", {}, {}),
-    "pd": ("tuned PD (p = 1.2, d = 2.7): linear-like response, no rub", {}, {}),
+    "pd": ("tuned PD (p = 0.2, d = 0.55): damped, tolerant of 3 periods of delay, no rub", {}, {}),
     "bias_only": ("coils at bias current, no feedback (negative stiffness k_s), 1,430 rpm: below "
                   "the bias-only critical of 242 rad/s",
                   {"controller": {"mode": "bias_only"}, "rotor": {"spin_speed_rad_s": 150.0}}, {}),

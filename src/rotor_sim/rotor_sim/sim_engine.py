@@ -29,12 +29,14 @@ FAILSAFES = ("hold", "bias_only", "coils_off")
 
 
 class SimEngine:
-    def __init__(self, p: TwinParams, state0=None, phase0: float = 0.0, unbounded_rho: float = 10.0):
+    def __init__(self, p: TwinParams, state0=None, phase0: float = 0.0, unbounded_rho: float = 10.0,
+                 omega0: float | None = None):
         self.p = p
         self.P = pack_plant(p)
         self.h = p.numerics.step_s
         self.n_sub = p.substeps
-        self.shaft = Shaft(p.rotor.spin_speed_rad_s, p.control_period_s, phase0)
+        omega0 = p.rotor.spin_speed_rad_s if omega0 is None else omega0
+        self.shaft = Shaft(omega0, p.control_period_s, phase0)
         self.state = as_state(np.zeros(4) if state0 is None else state0)
         self.bias_currents = np.full(4, effective_bias(p))
         self.line = DelayLine(p.controller.delay_periods, self.bias_currents)

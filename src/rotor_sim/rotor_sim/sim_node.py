@@ -32,11 +32,14 @@ OPTIONS = (
     Option("real_time_factor", 1.0, "1", "simulated seconds per wall second (real-time mode)", 0.01, 100.0),
     Option("duration_s", 0.0, "s", "stop after this much simulated time (0 = run until stopped)", 0.0, 1e9),
     Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages", 1, 1000000),
-    Option("failsafe", "bias_only", "", "currents applied when the watchdog fires", choices=FAILSAFES),
+    Option("failsafe", "coils_off", "", "currents applied when the watchdog fires (coils_off: the shaft carries "
+           "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES),
     Option("speed_ramp_rad_s2", 0.0, "rad/s^2", "rate at which spin-speed changes are approached (0 = at once)",
            0.0, 1e7),
     Option("max_backlog_periods", 20, "1", "real time: a backlog longer than this is dropped (counted as "
            "missed) instead of caught up in a burst", 1, 1000000),
+    Option("run_up_s", 0.0, "s", "start at rest and run up to rotor.spin_speed_rad_s in this simulated time "
+           "(0 = start at speed)", 0.0, 1e6),
     Option("unbounded_rho", 10.0, "1", "r/c0 beyond which the motion is declared unbounded and stopped", 1.0, 1e6),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     Option("lockstep_resend_s", 0.5, "s", "republish a sample not answered within this wall time (lockstep, "
@@ -53,8 +56,12 @@ class SimNode(Node):
         super().__init__("rotor_sim")
         self.params = declare_twin_params(self)
         self.opt = declare_options(self, OPTIONS)
-        self.engine = SimEngine(self.params, unbounded_rho=self.opt["unbounded_rho"])
+        run_up = self.opt["run_up_s"] > 0
+        self.engine = SimEngine(self.params, unbounded_rho=self.opt["unbounded_rho"], omega0=0.0 if run_up else None)
         self.engine.warmup()
+        if run_up:
+            self.engine.set_spin(self.params.rotor.spin_speed_rad_s,
+                                 self.params.rotor.spin_speed_rad_s / self.opt["run_up_s"])
         self.period_ns = period_ns(self.params.controller.rate_hz)
         self.stats = SimStats(self.params.control_period_s)
         self.finished = Future()

@@ -1,0 +1,130 @@
+"""``rotor-twin run``: the three nodes as separate processes over DDS, headless, bounded.
+
+Writes into the output directory: ``params.yaml`` (the ROS 2 parameters file every node was
+given), ``logs/<node>.log``, ``sim_stats.json``, ``monitor_summary.json`` and
+``summary.json`` (what is printed at the end).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import yaml
+from rotor_sim.linear_analysis import stability
+from rotor_sim.params import ParameterError, TwinParams, to_ros_yaml
+
+from .cli_params import json_safe
+from .supervisor import NodeProcess, Supervisor, isolated_env, node_argv
+
+NODES = (  # (name, module): started in this order, the simulator last
+    ("rotor_controller", "rotor_controller.controller_node"),
+    ("rotor_monitor", "rotor_monitor.monitor_node"),
+    ("rotor_sim", "rotor_sim.sim_node"),
+)
+
+
+def prepare_out_dir(out: Path) -> Path:
+    """Create the output directory, or fail before anything starts if it cannot be written."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ParameterError(f"--out {out}: cannot write there ({exc.strerror})") from None
+    return out
+
+
+def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_up_s: float) -> dict:
+    return {
+        "rotor_sim": {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
+                      "wait_subscribers": 2, "run_up_s": float(run_up_s),
+                      "stats_file": str(out / "sim_stats.json")},
+        "rotor_monitor": {"summary_file": str(out / "monitor_summary.json")},
+    }
+
+
+def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> Path:
+    """One ROS 2 parameters file: the twin's set under ``/**`` and each node's options."""
+    path = out / "params.yaml"
+    body = to_ros_yaml(p, header=f"# rotor twin run: parameters from {source}; SI units\n")
+    nodes = {name: {"ros__parameters": opts} for name, opts in options.items()}
+    path.write_text(body + yaml.safe_dump(nodes, sort_keys=False))
+    return path
+
+
+def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
+        run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
+        timeout_s: float | None = None) -> int:
+    report = stability(p)
+    if not report.stable and not allow_unstable:
+        raise ParameterError("the linearised loop is unstable: " + "; ".join(report.reasons)
+                             + " (use --allow-unstable to run anyway)")
+    out = prepare_out_dir(out)
+    params_file = write_params_file(p, out, node_options(out, duration_s, lockstep, rtf, run_up_s), source)
+    sup = Supervisor(isolated_env(domain_id))
+    nodes = {name: NodeProcess(name, node_argv(module, [params_file]), out / "logs" / f"{name}.log")
+             for name, module in NODES}
+    interrupted = []
+
+    def on_signal(signum, _frame):
+        interrupted.append(signum)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    t0 = time.monotonic()
+    try:
+        for name, _ in NODES:
+            sup.start(nodes[name])
+        limit = timeout_s or (duration_s / rtf * 3 + 120 if not lockstep else duration_s * 100 + 120)
+        sim = nodes["rotor_sim"]
+        while not interrupted and sim.returncode is None and not sup.failed() and time.monotonic() - t0 < limit:
+            sup.wait_for(sim, 0.2)
+    finally:
+        sup.stop_all()
+        for s, h in old.items():
+            signal.signal(s, h)
+    wall = time.monotonic() - t0
+    summary = collect(out, nodes, wall, interrupted, lockstep, duration_s)
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+    print_summary(summary, out)
+    return 0 if summary["ok"] else 1
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bool, duration_s: float) -> dict:
+    sim = _read_json(out / "sim_stats.json")
+    sim.pop("latencies_s", None)
+    mon = _read_json(out / "monitor_summary.json")
+    codes = {n: (node.returncode if node.returncode is not None else "killed") for n, node in nodes.items()}
+    failed = [n for n, node in nodes.items() if node.returncode not in (0, None) and not node.stopped_by_us]
+    sim_ok = nodes["rotor_sim"].returncode == 0 and not nodes["rotor_sim"].stopped_by_us
+    return {"ok": sim_ok and not failed and not interrupted, "mode": "lockstep" if lockstep else "real time",
+            "duration_s": duration_s, "wall_s": wall, "exit_codes": codes, "failed_nodes": failed,
+            "interrupted": bool(interrupted), "simulator": sim, "monitor": mon, "out_dir": str(out)}
+
+
+def print_summary(s: dict, out: Path) -> None:
+    sim, mon = s["simulator"], s["monitor"]
+    print(f"rotor-twin run ({s['mode']}): {sim.get('ticks', 0)} control periods in {s['wall_s']:.1f} s wall")
+    if sim:
+        print(f"  peak r/c0 {sim.get('rho_max', float('nan')):.4f}   rub periods {sim.get('rub_periods')}   "
+              f"unbounded {sim.get('unbounded')}")
+        print(f"  round trip p50 {sim.get('latency_p50_s', float('nan')) * 1e3:.3f} ms  p99 "
+              f"{sim.get('latency_p99_s', float('nan')) * 1e3:.3f} ms   missed periods {sim.get('missed_periods')}")
+    if mon:
+        print(f"  monitor: {mon.get('samples')} samples, rub fraction {mon.get('rub_fraction', 0):.4f}")
+    for name in s["failed_nodes"]:
+        print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
+    if s["interrupted"]:
+        print("  interrupted: every node was stopped")
+    print(f"  output: {out}{os.sep}")

@@ -1,0 +1,101 @@
+"""Start the twin's nodes as separate processes and stop every one of them (what
+``ros2 launch`` does), without ROS: plain subprocesses, argument lists only (no shell)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass
+class NodeProcess:
+    name: str
+    argv: list[str]
+    log: Path
+    proc: subprocess.Popen | None = None
+    stopped_by_us: bool = False
+
+    @property
+    def returncode(self) -> int | None:
+        return None if self.proc is None else self.proc.poll()
+
+
+def isolated_env(domain_id: int | None = None) -> dict[str, str]:
+    """The environment for the nodes: discovery on localhost unless the user chose otherwise."""
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    return env
+
+
+def node_argv(module: str, params_files: list[Path], overrides: dict[str, object] | None = None) -> list[str]:
+    """``python -m <module> --ros-args --params-file F ... -p name:=value ...``."""
+    argv = [sys.executable, "-m", module, "--ros-args"]
+    for f in params_files:
+        argv += ["--params-file", str(f)]
+    for k, v in (overrides or {}).items():
+        argv += ["-p", f"{k}:={_ros_value(v)}"]
+    return argv
+
+
+def _ros_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+@dataclass
+class Supervisor:
+    """Runs a set of node processes; :meth:`stop_all` always leaves none behind."""
+
+    env: dict[str, str]
+    nodes: list[NodeProcess] = field(default_factory=list)
+    grace_s: float = 10.0
+
+    def start(self, node: NodeProcess) -> None:
+        node.log.parent.mkdir(parents=True, exist_ok=True)
+        fh = open(node.log, "wb")
+        node.proc = subprocess.Popen(node.argv, stdout=fh, stderr=subprocess.STDOUT, env=self.env,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        fh.close()
+        self.nodes.append(node)
+
+    def failed(self) -> list[NodeProcess]:
+        """Nodes that exited with an error we did not cause."""
+        return [n for n in self.nodes if n.returncode not in (None, 0) and not n.stopped_by_us]
+
+    def wait_for(self, node: NodeProcess, timeout_s: float, poll_s: float = 0.05) -> bool:
+        """Wait until ``node`` exits (True) or any other node fails or time runs out (False)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if node.returncode is not None:
+                return True
+            if self.failed():
+                return False
+            time.sleep(poll_s)
+        return False
+
+    def stop_all(self) -> None:
+        """SIGINT every running node, then SIGTERM, then SIGKILL after the grace period."""
+        for sig, wait in ((signal.SIGINT, self.grace_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [n for n in self.nodes if n.returncode is None]
+            if not alive:
+                return
+            for n in alive:
+                n.stopped_by_us = True
+                try:
+                    os.killpg(n.proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(n.returncode is None for n in alive):
+                time.sleep(0.05)
