@@ -26,8 +26,8 @@
       friction: 0.1
     controller:
       mode: pd
-      kp_a_per_m: 500.0
-      kd_as_per_m: 4.0
+      kp_a_per_m: 0.0
+      kd_as_per_m: 5.0
       rate_hz: 1000.0
       delay_periods: 1
     numerics:

@@ -15,6 +15,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rotor_sim.linear_analysis import stability
 from rotor_sim.ros_convert import currents_msg, diagnostic, ns_from_stamp
+from rotor_sim.ros_log import KindThrottle
 from rotor_sim.ros_main import run_node
 from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
 from sensor_msgs.msg import JointState
@@ -26,7 +27,8 @@ OPTIONS = (
     Option("velocity_source", "measured", "", "measured: /rotor/velocity; filtered_derivative: differentiate "
            "/rotor/displacement through a first-order filter", choices=("measured", "filtered_derivative")),
     Option("derivative_cutoff_hz", 200.0, "Hz", "cut-off of the derivative filter", 0.1, 1e6),
-    Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
+    Option("qos_depth", 1, "1", "history depth of the input topics (reliable QoS); 1 = after a stall, answer "
+           "only the newest sample instead of a backlog of stale ones", 1, 100000),
 )
 LIVE = frozenset({"controller.mode", "controller.kp_a_per_m", "controller.kd_as_per_m", "amb.bias_current_a"})
 PENDING_MAX = 1000  # displacement samples kept while waiting for their velocity
@@ -44,10 +46,12 @@ class ControllerNode(Node):
         self.pending: dict[int, tuple] = {}
         self.velocity: dict[int, tuple[float, float]] = {}
         self.answered = 0
+        self.warn = KindThrottle(self.get_logger())
         self.dropped = 0
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        self.pub = self.create_publisher(JointState, "/amb/coil_currents", qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        out_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.create_publisher(JointState, "/amb/coil_currents", out_qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", out_qos)
         self.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
         self.create_subscription(Vector3Stamped, "/rotor/velocity", self.on_velocity, qos)
         on_set_validator(self, OPTIONS, lambda: self.params, LIVE, self.apply_changes)
@@ -58,7 +62,7 @@ class ControllerNode(Node):
 
     def _bad(self, topic: str, what: str) -> None:
         self.dropped += 1
-        self.get_logger().warning(f"{topic}: dropped sample: {what}", throttle_duration_sec=1.0)
+        self.warn.warn(topic, f"{topic}: dropped sample: {what}")
 
     def on_displacement(self, msg: PointStamped):
         """Answer a displacement sample (once its velocity is known, in ``measured`` mode)."""

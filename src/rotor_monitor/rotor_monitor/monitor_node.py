@@ -11,7 +11,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rotor_sim.ros_convert import diagnostic, ns_from_stamp
@@ -35,10 +35,12 @@ class MonitorNode(Node):
         self.opt = declare_options(self, OPTIONS)
         self.summary = LoopSummary(self.params.amb.air_gap_m)
         self.last_rx = None
+        self.velocity_samples = 0
         self.last_report = time.monotonic()
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
         self.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
+        self.create_subscription(Vector3Stamped, "/rotor/velocity", self.on_velocity, qos)
         on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
         self.timer = self.create_timer(self.opt["summary_period_s"], self.report)
 
@@ -46,6 +48,10 @@ class MonitorNode(Node):
         """Accumulate one sample."""
         self.summary.add(ns_from_stamp(msg.header.stamp) * 1e-9, msg.point.x, msg.point.y)
         self.last_rx = time.monotonic()
+
+    def on_velocity(self, msg: Vector3Stamped):
+        """Velocity samples are counted (recorded from the recording issue on)."""
+        self.velocity_samples += 1
 
     def report(self):
         """Publish the once-a-second summary."""

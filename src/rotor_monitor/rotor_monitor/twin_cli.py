@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-
-from rotor_sim.params import ParameterError
-
 import time
 from pathlib import Path
+
+from rotor_sim.params import ParameterError
 
 from . import cli_params, cli_run, cli_simulate
 from .param_source import add_param_args, params_from_args

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from .contact_event import crosses, make_contact_split
 from .jit import njit, prange
 from .plant import accel
 
@@ -30,12 +31,19 @@ def held_currents(x, y, vx, vy, G):
     return G[0], G[1], G[2], G[3]
 
 
-def make_rk4(law):
+def make_rk4(law, contact_events=True):
     """Compile an RK4 kernel for ``law``.
 
     The kernel ``rk4(state, G, phi0, omega0, omega_dot, h, n, P)`` advances ``state``
     (float64[4]: x, y, vx, vy) in place by ``n`` steps of ``h`` seconds, starting at shaft
     phase ``phi0`` (rad) and speed ``omega0`` (rad/s), with plant vector ``P``.
+
+    With ``contact_events`` (the default, used by every path) a step during which the rotor
+    touches or leaves the stator (r = c0) is split at the crossing
+    (:mod:`.contact_event`), so that no RK4 stage straddles the kink of the contact force;
+    the step count, the step boundaries and the steps that cross nothing are unchanged.
+    ``contact_events=False`` gives the plain kernel, for comparison (bench/convergence_rub.py).
+    ``rk4.deriv`` is the right-hand side, ``rk4.step`` one plain RK4 step.
     """
 
     @njit
@@ -45,40 +53,49 @@ def make_rk4(law):
         return vx, vy, ax, ay
 
     @njit
+    def step(x, y, vx, vy, G, phi0, omega0, omega_dot, t, h, P):
+        """One RK4 step of ``h`` s from ``t`` s after the start (phase ``phi0``, speed ``omega0``)."""
+        hh = 0.5 * h
+        ph0 = phi0 + omega0 * t + 0.5 * omega_dot * t * t
+        om0 = omega0 + omega_dot * t
+        tm = t + hh
+        phm = phi0 + omega0 * tm + 0.5 * omega_dot * tm * tm
+        omm = omega0 + omega_dot * tm
+        t1 = t + h
+        ph1 = phi0 + omega0 * t1 + 0.5 * omega_dot * t1 * t1
+        om1 = omega0 + omega_dot * t1
+        k1x, k1y, k1u, k1v = deriv(x, y, vx, vy, G, ph0, om0, omega_dot, P)
+        k2x, k2y, k2u, k2v = deriv(x + hh * k1x, y + hh * k1y, vx + hh * k1u, vy + hh * k1v,
+                                   G, phm, omm, omega_dot, P)
+        k3x, k3y, k3u, k3v = deriv(x + hh * k2x, y + hh * k2y, vx + hh * k2u, vy + hh * k2v,
+                                   G, phm, omm, omega_dot, P)
+        k4x, k4y, k4u, k4v = deriv(x + h * k3x, y + h * k3y, vx + h * k3u, vy + h * k3v,
+                                   G, ph1, om1, omega_dot, P)
+        s = h / 6.0
+        return (x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x), y + s * (k1y + 2.0 * k2y + 2.0 * k3y + k4y),
+                vx + s * (k1u + 2.0 * k2u + 2.0 * k3u + k4u), vy + s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v))
+
+    split = make_contact_split(step)
+
+    @njit
     def rk4(state, G, phi0, omega0, omega_dot, h, n, P):
         x = state[0]
         y = state[1]
         vx = state[2]
         vy = state[3]
-        hh = 0.5 * h
         for k in range(n):
             t = k * h
-            ph0 = phi0 + omega0 * t + 0.5 * omega_dot * t * t
-            om0 = omega0 + omega_dot * t
-            tm = t + hh
-            phm = phi0 + omega0 * tm + 0.5 * omega_dot * tm * tm
-            omm = omega0 + omega_dot * tm
-            t1 = t + h
-            ph1 = phi0 + omega0 * t1 + 0.5 * omega_dot * t1 * t1
-            om1 = omega0 + omega_dot * t1
-            k1x, k1y, k1u, k1v = deriv(x, y, vx, vy, G, ph0, om0, omega_dot, P)
-            k2x, k2y, k2u, k2v = deriv(x + hh * k1x, y + hh * k1y, vx + hh * k1u, vy + hh * k1v,
-                                       G, phm, omm, omega_dot, P)
-            k3x, k3y, k3u, k3v = deriv(x + hh * k2x, y + hh * k2y, vx + hh * k2u, vy + hh * k2v,
-                                       G, phm, omm, omega_dot, P)
-            k4x, k4y, k4u, k4v = deriv(x + h * k3x, y + h * k3y, vx + h * k3u, vy + h * k3v,
-                                       G, ph1, om1, omega_dot, P)
-            s = h / 6.0
-            x += s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-            y += s * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
-            vx += s * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
-            vy += s * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            x1, y1, vx1, vy1 = step(x, y, vx, vy, G, phi0, omega0, omega_dot, t, h, P)
+            if contact_events and crosses(x, y, x1, y1, P):
+                x1, y1, vx1, vy1 = split(x, y, vx, vy, G, phi0, omega0, omega_dot, t, h, P, x1, y1, vx1, vy1)
+            x, y, vx, vy = x1, y1, vx1, vy1
         state[0] = x
         state[1] = y
         state[2] = vx
         state[3] = vy
 
     rk4.deriv = deriv
+    rk4.step = step
     return rk4
 
 

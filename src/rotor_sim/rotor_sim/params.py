@@ -81,8 +81,8 @@ class ControllerParams:
 
     mode: str = _f("pd", "", "off: coils de-energised; bias_only: I0, no feedback; pd: the PD law",
                    choices=("off", "bias_only", "pd"))
-    kp_a_per_m: float = _f(500.0, "A/m", "proportional gain k_p (i = k_p x + k_d xdot)", -1e9, 1e9)
-    kd_as_per_m: float = _f(4.0, "A s/m", "derivative gain k_d", -1e9, 1e9)
+    kp_a_per_m: float = _f(0.0, "A/m", "proportional gain k_p (i = k_p x + k_d xdot)", -1e9, 1e9)
+    kd_as_per_m: float = _f(5.0, "A s/m", "derivative gain k_d", -1e9, 1e9)
     rate_hz: float = _f(1000.0, "Hz", "control (sample) rate of the twin", 0.0, 1e6, lo_open=True)
     delay_periods: int = _f(1, "1", "transport delay of the sampled PD in control periods (real time has 1)", 0, 1000)
 

@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from .ros_convert import STATE_FRAME, currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
+from .ros_log import KindThrottle
 from .ros_main import run_node
 from .ros_params import Option, declare_options, declare_twin_params, on_set_validator
 from .sim_engine import FAILSAFES, SimEngine
@@ -31,6 +32,8 @@ OPTIONS = (
     Option("lockstep", False, "", "wait for the controller's answer to each sample (deterministic)"),
     Option("real_time_factor", 1.0, "1", "simulated seconds per wall second (real-time mode)", 0.01, 100.0),
     Option("duration_s", 0.0, "s", "stop after this much simulated time (0 = run until stopped)", 0.0, 1e9),
+    Option("max_answer_age_periods", 3, "1", "real time: currents answering a sample older than this many "
+           "periods are stale and ignored (they count as missing for the watchdog)", 0, 1000000),
     Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages", 1, 1000000),
     Option("failsafe", "coils_off", "", "currents applied when the watchdog fires (coils_off: the shaft carries "
            "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES),
@@ -44,8 +47,8 @@ OPTIONS = (
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     Option("lockstep_resend_s", 0.5, "s", "republish a sample not answered within this wall time (lockstep, "
            "and sample 0 in real time)", 0.01, 3600.0),
-    Option("wait_subscribers", 1, "1", "start once this many nodes subscribe to /rotor/displacement "
-           "(the controller, and the monitor if it records) and a controller publishes currents", 0, 100),
+    Option("wait_subscribers", 1, "1", "start once this many nodes subscribe to /rotor/displacement and "
+           "/rotor/velocity (the controller, and the monitor) and a controller publishes currents", 0, 100),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )
 LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})
@@ -65,6 +68,7 @@ class SimNode(Node):
         self.period_ns = period_ns(self.params.controller.rate_hz)
         self.stats = SimStats(self.params.control_period_s)
         self.finished = Future()
+        self.warn = KindThrottle(self.get_logger())
         self.last_currents = self.engine.bias_currents.copy()
         self.since_current = 0
         self.failsafe_on = False
@@ -127,10 +131,14 @@ class SimNode(Node):
             currents = np.array(currents_from_msg(msg))
         except ValueError as exc:
             self.stats.dropped += 1
-            self.get_logger().warning(f"dropped: {exc}", throttle_duration_sec=1.0)
+            self.warn.warn(str(exc).split(":")[1], f"dropped: {exc}")
             return
         k_ans = ns_from_stamp(msg.header.stamp) // self.period_ns
         self.stats.answered(k_ans, time.perf_counter())
+        if not self.opt["lockstep"] and self.wall0 is not None and \
+                self.engine.k - k_ans > self.opt["max_answer_age_periods"]:
+            self.stats.stale += 1
+            return
         self.last_currents = currents
         self.since_current = 0
         if self.failsafe_on:
@@ -188,7 +196,8 @@ class SimNode(Node):
     def resend(self):
         """Lockstep: start once the peers are there; republish a sample whose answer is overdue."""
         if not self.started:
-            if (self.pub_disp.get_subscription_count() >= self.opt["wait_subscribers"]
+            n = self.opt["wait_subscribers"]
+            if (min(self.pub_disp.get_subscription_count(), self.pub_vel.get_subscription_count()) >= n
                     and self.count_publishers("/amb/coil_currents") >= 1):
                 self.started = True
                 self.publish_sample()

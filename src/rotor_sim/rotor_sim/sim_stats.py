@@ -24,6 +24,7 @@ class SimStats:
         self.missed = 0
         self.skipped = 0
         self.dropped = 0
+        self.stale = 0
         self.answers = 0
         self.unbounded_reported = False
         self._t0 = None
@@ -63,6 +64,7 @@ class SimStats:
         out = {
             "answers": self.answers,
             "dropped_messages": self.dropped,
+            "stale_answers": self.stale,
             "missed_periods": self.missed,
             "skipped_periods": self.skipped,
             "latency_p50_s": float(np.nanpercentile(lat, 50)),

@@ -1,0 +1,56 @@
+"""Launch the rotor twin on a full ROS 2 Jazzy install: simulator, controller and monitor.
+
+Build and source the workspace, then launch this file by its path (it is not installed: the
+parameter files live next to it, in ``ros_ws/config``)::
+
+    colcon build --base-paths ros_ws/src && source install/setup.bash
+    ros2 launch ros_ws/launch/twin.launch.py                              # preset "default", real time
+    ros2 launch ros_ws/launch/twin.launch.py preset:=off duration:=10.0    # ros_ws/config/off.yaml
+    ros2 launch ros_ws/launch/twin.launch.py params_file:=/path/to/my.yaml lockstep:=true
+
+All three nodes get the same parameter file (the twin's set sits in its ``/**`` block, see
+docs/PARAMETERS.md); ``lockstep`` and ``duration`` become the simulator's ``lockstep`` and
+``duration_s`` options.  When the simulator exits (``duration`` reached, or a failure) the whole
+launch shuts down.  Without ros2 launch, ``rotor-twin run`` starts the same three processes.
+"""
+
+import os
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, Shutdown
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+
+CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "config"))
+DEFAULT_PRESET = "default"
+
+
+def generate_launch_description():
+    params_file = LaunchConfiguration("params_file")
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            "preset", default_value=DEFAULT_PRESET,
+            description="parameter file ros_ws/config/<preset>.yaml (make presets writes them)"),
+        DeclareLaunchArgument(
+            "params_file",
+            default_value=[os.path.join(CONFIG_DIR, ""), LaunchConfiguration("preset"), ".yaml"],
+            description="ROS 2 parameters file given to every node (overrides preset)"),
+        DeclareLaunchArgument(
+            "lockstep", default_value="false",
+            description="simulator waits for the controller's answer to each sample (deterministic)"),
+        DeclareLaunchArgument(
+            "duration", default_value="0.0",
+            description="simulated seconds to run, then shut down (0 = until stopped)"),
+        Node(
+            package="rotor_sim", executable="sim_node", output="screen",
+            parameters=[params_file, {
+                "lockstep": ParameterValue(LaunchConfiguration("lockstep"), value_type=bool),
+                "duration_s": ParameterValue(LaunchConfiguration("duration"), value_type=float),
+            }],
+            on_exit=[Shutdown(reason="rotor_sim exited")]),
+        Node(package="rotor_controller", executable="controller_node", output="screen",
+             parameters=[params_file]),
+        Node(package="rotor_monitor", executable="monitor_node", output="screen",
+             parameters=[params_file]),
+    ])

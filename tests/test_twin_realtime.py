@@ -1,0 +1,45 @@
+"""The twin in real time at 1 kHz through ``rotor-twin run`` (three processes over DDS).
+
+Tolerances: the achieved tick rate must be within 2 % of 1 kHz over 10 s (the issue's
+criterion; the simulator catches up late ticks, so only skipped backlogs lower it).  The
+``pd`` preset's orbit peaks at r/c0 ≈ 0.8 on the run-up through the critical speed and 0.5 at
+speed (offline figures), so ρ < 1 has margin; ``off`` at 410 rad/s rubs at ρ ≈ 1.13.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+
+def run_twin(ros, preset: str, duration: float = 10.0) -> dict:
+    out = ros.tmp / f"run-{preset}"
+    cmd = [sys.executable, "-m", "rotor_monitor.twin_cli", "run", "--preset", preset, "--duration", str(duration),
+           "--out", str(out)]
+    res = subprocess.run(cmd, env=ros.env, capture_output=True, text=True, timeout=duration * 3 + 120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["ok"] and not summary["failed_nodes"], summary
+    return summary
+
+
+def test_pd_preset_real_time_never_touches_the_stator(ros):
+    s = run_twin(ros, "pd")
+    sim = s["simulator"]
+    assert sim["ticks"] == 10000
+    rate = sim["ticks_run"] / sim["wall_s"]
+    assert abs(rate - 1000.0) / 1000.0 < 0.02, f"achieved tick rate {rate:.1f} Hz"
+    assert sim["rho_max"] < 1.0 and sim["rub_periods"] == 0 and not sim["unbounded"]
+    assert s["monitor"]["samples"] >= 10000 and s["monitor"]["rub"] is False
+
+
+def test_off_preset_inside_its_rub_range_touches_the_stator(ros):
+    s = run_twin(ros, "off")
+    sim = s["simulator"]
+    assert sim["rho_max"] > 1.0 and sim["rub_periods"] > 100
+    assert s["monitor"]["rub"] is True
