@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 PKGS   := src/rotor_sim src/rotor_controller src/rotor_monitor
 RUN_ARGS ?= --duration 10
 
-.PHONY: run test bench lint presets clean
+.PHONY: run test bench lint presets docs clean
 
 $(STAMP): requirements.txt $(foreach p,$(PKGS),$(p)/setup.py $(p)/package.xml)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -31,6 +31,9 @@ lint: $(STAMP)
 presets: $(STAMP)
 	for p in $$($(BIN)/python -c "from rotor_sim.presets import PRESETS; print(' '.join(PRESETS))"); do \
 	  $(BIN)/rotor-twin params --preset $$p --ros-params > ros_ws/config/$$p.yaml; done
+
+docs: $(STAMP)
+	$(BIN)/python -m rotor_monitor.param_docs > docs/PARAMETERS.md
 
 clean:
 	rm -rf $(VENV) runs build install log .pytest_cache

@@ -28,6 +28,7 @@ class SimStats:
         self.answers = 0
         self.unbounded_reported = False
         self._t0 = None
+        self._first_answer = self._last_answer = None
 
     def sent(self, k: int, now: float) -> None:
         i = k % RING
@@ -40,6 +41,9 @@ class SimStats:
             self.latencies.append(now - self._sent[i])
             self._sent[i] = np.nan  # count each sample's first answer only
         self.answers += 1
+        if self._first_answer is None:
+            self._first_answer = now
+        self._last_answer = now
 
     def overdue(self, k: int, now: float, timeout: float) -> bool:
         i = k % RING
@@ -74,6 +78,8 @@ class SimStats:
         if self._t0 is not None and len(self.lateness) > 1:
             out["ticks_run"] = len(self.lateness)
             out["wall_s"] = self._t_last - self._t0
+        if self._first_answer is not None:
+            out["loop_wall_s"] = self._last_answer - self._first_answer
         if with_samples:
             out["latencies_s"] = [float(v) for v in self.latencies[-100000:]]
         return out

@@ -1,0 +1,89 @@
+"""Benchmark of the closed loop over DDS (issue 3): three node processes on this machine.
+
+Real time at 1 kHz: round trip (displacement stamp published → currents received by the
+simulator) p50/p99/max, tick lateness p99, missed periods in percent; then the highest control
+rate that still holds (missed < 1 %); lockstep throughput in control periods per second.
+
+    .venv/bin/python bench/bench_loop.py [--duration 10] [--rates 1000 2000 4000] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from rotor_sim.presets import preset
+
+
+def run(out: Path, duration: float, lockstep: bool, rate: float, domain: int) -> dict:
+    p = preset("pd")
+    step = p.numerics.step_s
+    n = max(1, round((1.0 / rate) / step))
+    cfg = out / "params.yaml"
+    from rotor_sim.params import to_ros_yaml
+
+    q = p.replace(controller={"rate_hz": rate}, numerics={"step_s": (1.0 / rate) / n})
+    cfg.write_text(to_ros_yaml(q))
+    cmd = [sys.executable, "-m", "rotor_monitor.twin_cli", "run", "--config", str(cfg), "--duration", str(duration),
+           "--out", str(out / "run"), "--run-up", "0", "--domain-id", str(domain)]
+    if lockstep:
+        cmd.append("--lockstep")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", RERUN_ANALYTICS="0")
+    subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=duration * 20 + 120)
+    summary = json.loads((out / "run" / "summary.json").read_text())
+    stats = json.loads((out / "run" / "sim_stats.json").read_text())
+    return summary, stats
+
+
+def real_time(duration: float, rate: float, domain: int) -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        summary, st = run(Path(d), duration, False, rate, domain)
+    lat = np.array(st.get("latencies_s") or [np.nan]) * 1e3
+    ticks = st["ticks"]
+    return {"rate_hz": rate, "ticks": ticks, "wall_s": st.get("wall_s", np.nan),
+            "rt_p50_ms": float(np.nanpercentile(lat, 50)), "rt_p99_ms": float(np.nanpercentile(lat, 99)),
+            "rt_max_ms": float(np.nanmax(lat)), "missed_pct": 100.0 * st["missed_periods"] / max(ticks, 1),
+            "rho_max": st["rho_max"], "unbounded": st["unbounded"]}
+
+
+def lockstep(duration: float, domain: int) -> dict:
+    with tempfile.TemporaryDirectory() as d:
+        summary, st = run(Path(d), duration, True, 1000.0, domain)
+    return {"periods": st["ticks"], "wall_s": st["loop_wall_s"], "periods_per_s": st["ticks"] / st["loop_wall_s"]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run (default 10)")
+    ap.add_argument("--rates", type=float, nargs="+", default=[1000.0, 2000.0, 4000.0],
+                    help="control rates to try in Hz (default 1000 2000 4000)")
+    ap.add_argument("--quick", action="store_true", help="2 s runs, 1 kHz and 2 kHz only")
+    a = ap.parse_args(argv)
+    if a.quick:
+        a.duration, a.rates = 2.0, [1000.0, 2000.0]
+    domain = 150 + os.getpid() % 50
+    print(f"# closed loop over DDS, 3 processes, {os.cpu_count()} cores; {a.duration:g} s simulated per run")
+    print(f"{'rate Hz':>8} {'ticks':>7} {'rt p50 ms':>10} {'rt p99 ms':>10} {'rt max ms':>10} {'missed %':>9} "
+          f"{'rho max':>8}")
+    held = None
+    for rate in a.rates:
+        r = real_time(a.duration, rate, domain)
+        print(f"{r['rate_hz']:8.0f} {r['ticks']:7d} {r['rt_p50_ms']:10.3f} {r['rt_p99_ms']:10.3f} "
+              f"{r['rt_max_ms']:10.3f} {r['missed_pct']:9.3f} {r['rho_max']:8.3f}")
+        if r["missed_pct"] < 1.0 and not r["unbounded"]:
+            held = rate
+    print(f"highest rate held (missed < 1 %): {held:g} Hz" if held else "no rate held (missed < 1 %)")
+    ls = lockstep(a.duration, domain)
+    print(f"lockstep: {ls['periods']} periods in {ls['wall_s']:.2f} s wall (first to last answer) = "
+          f"{ls['periods_per_s']:.0f} periods/s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
