@@ -1,11 +1,16 @@
 """Step-size study with rub-impact: the figures of docs/NUMERICS.md §3.
 
-    .venv/bin/python bench/convergence_rub.py          (≈ 5 s on 2 cores)
+    .venv/bin/python bench/convergence_rub.py          (≈ 20 s on 2 cores)
 
 For three rubbing points it prints, per step h, the largest position difference (in c0)
-between step h and h/2 over 50 revolutions, (a) from rest and (b) on the steady motion
-(after 2 s), then the same with the step split at every contact switch (a prototype of
-contact-event location built from the existing kernel, not part of the library).
+between step h and h/2 over 50 revolutions, (a) from rest and (b) on the steady motion (after
+2 s of run-up at the default step with the same kernel), with the library's kernel
+(``make_rk4``: steps split at every contact switch) and with the plain kernel
+(``make_rk4(..., contact_events=False)``: no split, the kernel before the contact events).
+Then the order before and through the first impacts from rest, and the cost of the split on
+the real-time path: CPU time of ``simulate_sampled(preset('off'), n_periods=20000)`` with
+either kernel as its ``rk4_held``, and of that kernel alone replaying the run's held currents
+(:func:`realtime_cost`).
 """
 
 from __future__ import annotations
@@ -14,54 +19,67 @@ import math
 import time
 
 import numpy as np
+import rotor_controller.closed_loop as closed_loop
 from rotor_controller.pd_law import law_vector, pd_currents
 from rotor_sim.groups import groups, natural_frequency, params_from_groups
-from rotor_sim.integrators import make_rk4
+from rotor_sim.integrators import held_currents, make_rk4, rk4_held
 from rotor_sim.plant import pack_plant
 from rotor_sim.presets import preset
 
-rk4 = make_rk4(pd_currents)
+KERNELS = {"split": make_rk4(pd_currents), "plain": make_rk4(pd_currents, contact_events=False)}
+HELD = {"split": rk4_held, "plain": make_rk4(held_currents, contact_events=False)}
 RECORD = 1e-3
 
 
-def run(p, t_end, h, state0=None, t0=0.0, split=False):
-    P, G, Om, c0 = pack_plant(p), law_vector(p), p.rotor.spin_speed_rad_s, p.amb.air_gap_m
+def run(p, t_end, h, state0=None, t0=0.0, kernel="split"):
+    """States every 1 ms up to ``t0 + t_end`` at step ``h``, from ``state0`` (rest) at ``t0``."""
+    rk4 = KERNELS[kernel]
+    P, G, Om = pack_plant(p), law_vector(p), p.rotor.spin_speed_rad_s
     m, n = int(round(RECORD / h)), int(round(t_end / RECORD))
     s = np.zeros(4) if state0 is None else np.array(state0, dtype=np.float64)
     out = np.empty((n, 4))
     for k in range(n):
-        t = t0 + k * RECORD
-        if not split:
-            rk4(s, G, Om * t, Om, 0.0, h, m, P)
-        else:
-            for j in range(m):
-                s = split_step(s, t + j * h, h, P, G, Om, c0)
+        rk4(s, G, Om * (t0 + k * RECORD), Om, 0.0, h, m, P)
         out[k] = s
     return out
 
 
-def split_step(s, t, h, P, G, Om, c0):
-    """One RK4 step; if ρ crosses 1 inside it, bisect for the crossing (45 halvings) and take
-    the step in two parts, so that no RK4 stage straddles the kink."""
-    a = s.copy()
-    rk4(a, G, Om * t, Om, 0.0, h, 1, P)
-    inside0 = math.hypot(s[0], s[1]) > c0
-    if (math.hypot(a[0], a[1]) > c0) == inside0:
-        return a
-    lo, hi = 0.0, 1.0
-    for _ in range(45):
-        mid = 0.5 * (lo + hi)
-        b = s.copy()
-        rk4(b, G, Om * t, Om, 0.0, mid * h, 1, P)
-        lo, hi = (mid, hi) if (math.hypot(b[0], b[1]) > c0) == inside0 else (lo, mid)
-    b = s.copy()
-    rk4(b, G, Om * t, Om, 0.0, hi * h, 1, P)
-    rk4(b, G, Om * (t + hi * h), Om, 0.0, (1 - hi) * h, 1, P)
-    return b
-
-
 def err(a, b, c0):
     return float(np.abs(a[:, :2] - b[:, :2]).max() / c0)
+
+
+def realtime_cost(n_periods=20000, repeat=15):
+    """Best CPU times (s) per kernel of ``HELD``: ``simulate_sampled(preset('off'), n_periods)``
+    with the kernel swapped in as ``closed_loop.rk4_held``, and the kernel alone replaying that
+    run's held currents period by period (the simulator node's call).  Kernels alternated."""
+    p = preset("off")
+    P, h, n_sub, om = pack_plant(p), p.numerics.step_s, p.substeps, p.rotor.spin_speed_rad_s
+    sim, kern, runs = {k: math.inf for k in HELD}, {k: math.inf for k in HELD}, {}
+
+    def replay(k):
+        tr = runs[k]
+        s = tr.state[0].copy()
+        for j in range(n_periods):
+            HELD[k](s, tr.currents[j], tr.phase[j], om, 0.0, h, n_sub, P)
+        return s
+
+    try:
+        for k in HELD:
+            closed_loop.rk4_held = HELD[k]
+            runs[k] = closed_loop.simulate_sampled(p, n_periods=n_periods)
+            assert np.array_equal(replay(k), runs[k].state[-1])  # the replay is that run
+        for _ in range(repeat):
+            for k in HELD:
+                closed_loop.rk4_held = HELD[k]
+                c = time.thread_time()
+                closed_loop.simulate_sampled(p, n_periods=n_periods)
+                sim[k] = min(sim[k], time.thread_time() - c)
+                c = time.thread_time()
+                replay(k)
+                kern[k] = min(kern[k], time.thread_time() - c)
+    finally:
+        closed_loop.rk4_held = rk4_held
+    return sim, kern
 
 
 def main():
@@ -84,28 +102,30 @@ def main():
         t0 = time.time()
         c0, T = q.amb.air_gap_m, 2 * math.pi / q.rotor.spin_speed_rad_s
         t_end = math.ceil(50 * T * 1e3) / 1e3
-        s0 = run(q, 2.0, 5e-5)[-1]
-        rest = {h: run(q, t_end, h) for h in steps}
-        steady = {h: run(q, t_end, h, s0, 2.0) for h in steps}
-        rho = np.hypot(steady[steps[-1]][:, 0], steady[steps[-1]][:, 1]) / c0
+        s0 = {k: run(q, 2.0, 5e-5, kernel=k)[-1] for k in KERNELS}  # each kernel settles on its own
+        rho = np.hypot(*run(q, t_end, 5e-5, s0['split'], 2.0)[:, :2].T) / c0
         print(f"\n{name}: Omega_bar = {groups(q).Omega:.3f}, steady max rho {rho.max():.4f}, "
               f"in contact {100 * np.mean(rho > 1):.0f} % of 1 ms records")
-        print("  h (s)      from rest   steady     [h vs h/2, max |dx|/c0 over 50 rev]")
+        print("  h (s)      split: rest  steady    | plain: rest  steady   [h vs h/2, max |dx|/c0 over 50 rev]")
+        res = {k: ({h: run(q, t_end, h, kernel=k) for h in steps},
+                   {h: run(q, t_end, h, s0[k], 2.0, kernel=k) for h in steps}) for k in KERNELS}
         for a, b in zip(steps, steps[1:]):
-            print(f"  {a:<9.4g}  {err(rest[a], rest[b], c0):.3e}   {err(steady[a], steady[b], c0):.3e}")
-        split_rest = {h: run(q, t_end, h, split=True) for h in steps[:4]}
-        split = {h: run(q, t_end, h, s0, 2.0, split=True) for h in steps[:4]}
-        print("  with the step split at each contact switch:")
-        for a, b in zip(steps[:3], steps[1:4]):
-            print(f"  {a:<9.4g}  {err(split_rest[a], split_rest[b], c0):.3e}   {err(split[a], split[b], c0):.3e}")
+            cols = [err(r[a], r[b], c0) for k in KERNELS for r in res[k]]
+            print(f"  {a:<9.4g}  {cols[0]:.3e}  {cols[1]:.3e} | {cols[2]:.3e}  {cols[3]:.3e}")
         print(f"  ({time.time() - t0:.1f} s)")
     # the order before and through the first contacts, from rest (preset off)
     q = cases["preset off"]
     c0 = q.amb.air_gap_m
-    r = {h: run(q, 0.031, h) for h in steps[1:5]}
     print("\npreset off from rest, h vs h/2: first 15 ms (no contact yet) | first 31 ms (first impacts)")
-    for a, b in zip(steps[1:4], steps[2:5]):
-        print(f"  {a:<9.4g}  {err(r[a][:15], r[b][:15], c0):.3e} | {err(r[a], r[b], c0):.3e}")
+    for k in KERNELS:
+        r = {h: run(q, 0.031, h, kernel=k) for h in steps[1:5]}
+        for a, b in zip(steps[1:4], steps[2:5]):
+            print(f"  {k:<5} {a:<9.4g}  {err(r[a][:15], r[b][:15], c0):.3e} | {err(r[a], r[b], c0):.3e}")
+    sim, kern = realtime_cost()
+    print("\npreset off, 20,000 control periods (20 s simulated), best CPU time:")
+    for name, t in (("simulate_sampled", sim), ("rk4_held replay", kern)):
+        print(f"  {name:<17} split {t['split']:.3f} s, plain {t['plain']:.3f} s "
+              f"({100 * (t['split'] / t['plain'] - 1):+.0f} %)")
 
 
 if __name__ == "__main__":

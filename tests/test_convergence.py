@@ -3,10 +3,12 @@
 Run ``pytest tests/test_convergence.py -q -s`` to see the measured figures.
 
 1. Without rub the RK4 kernel is 4th order against a DOP853 reference (rtol 1e-12).
-2. With rub (the contact stiffness switches on at ρ = 1, so the right-hand side has a kink):
-   the default step against half of it over 50 revolutions: annular rub (permanent contact),
-   periodic impacts, and the quasi-periodic rub of preset ``off``.  The last two FAIL the
-   criterion at the default step and are marked xfail(strict=True): see docs/NUMERICS.md.
+2. With rub (the contact stiffness switches on at ρ = 1, so the right-hand side has a kink, and
+   the kernel splits every step at the switch, ``rotor_sim.contact_event``): a step crossing
+   the contact keeps RK4's 4th order against a DOP853 reference restarted at each switch
+   (which the unsplit kernel does not); the default step against half of it over 50
+   revolutions meets 1e-4 c0 on annular rub (permanent contact), periodic impacts, and the
+   quasi-periodic rub of preset ``off``.
 3. The sampled-data PD (zero delay, zero-order hold) converges to the continuous law at
    1st order in the control period.
 """
@@ -21,15 +23,16 @@ from rotor_controller.closed_loop import simulate_continuous, simulate_sampled
 from rotor_controller.pd_law import law_vector, pd_currents
 from rotor_sim.groups import params_from_groups
 from rotor_sim.integrators import make_rk4
-from rotor_sim.plant import pack_plant
+from rotor_sim.plant import P_KR, P_M, P_MUR, pack_plant
 from rotor_sim.presets import preset
 from scipy.integrate import solve_ivp
 
 rk4 = make_rk4(pd_currents)
+plain_rk4 = make_rk4(pd_currents, contact_events=False)  # no split at the contact switch
 DEFAULT_STEP = preset("default").numerics.step_s
 
 
-def fixed_step(p, t_end, h, record=1e-3, state0=None, t0=0.0):
+def fixed_step(p, t_end, h, record=1e-3, state0=None, t0=0.0, kernel=rk4):
     """States (x, y, vx, vy) every ``record`` s up to ``t0 + t_end``, from ``state0`` at time
     ``t0`` (default: rest at the centre at t = 0)."""
     P, G, Om = pack_plant(p), law_vector(p), p.rotor.spin_speed_rad_s
@@ -38,7 +41,7 @@ def fixed_step(p, t_end, h, record=1e-3, state0=None, t0=0.0):
     s = np.zeros(4) if state0 is None else np.array(state0, dtype=np.float64)
     out = np.empty((n, 4))
     for k in range(n):
-        rk4(s, G, Om * (t0 + k * record), Om, 0.0, h, m, P)  # the phase Ω t is set exactly each record
+        kernel(s, G, Om * (t0 + k * record), Om, 0.0, h, m, P)  # the phase Ω t is set exactly each record
         out[k] = s
     return out
 
@@ -100,11 +103,6 @@ def periodic_impacts():
     return params_from_groups(dict(Omega=1.45, mu_r=0.1, lambda1=0.15, f=0.4, mu=0.2), preset("off"), mode="off")
 
 
-TOO_COARSE = pytest.mark.xfail(strict=True, reason=(
-    "default step 50 us too coarse where the rotor enters and leaves contact: step vs half-step differ by "
-    "1.2e-3 c0 (preset off) and 3.1e-3 c0 (periodic impacts) over 50 revolutions, criterion 1e-4 c0; the "
-    "contact kink costs RK4 its order.  Figures and remedies: docs/NUMERICS.md"))
-
 RUB_CASES = {
     # name: (point, expected contact fraction range of the 1 ms records)
     "annular rub (mu_r = 0)": (lambda: preset("off").replace(contact={"friction": 0.0}), (1.0, 1.0)),
@@ -113,20 +111,17 @@ RUB_CASES = {
 }
 
 
-@pytest.mark.parametrize("case", [
-    "annular rub (mu_r = 0)",
-    pytest.param("periodic impacts", marks=TOO_COARSE),
-    pytest.param("preset off", marks=TOO_COARSE),
-])
+@pytest.mark.parametrize("case", list(RUB_CASES))
 def test_default_step_with_rub(case):
     """Criterion (issue 2): the default step and half of it differ by < 1e-4 c0 over 50
     revolutions of the steady motion.
 
     * annular rub: preset ``off`` with μ_r = 0 settles into permanent contact (a synchronous
       full rub, ρ ≈ 1.03), so the stiff contact (penetration frequency √(1+β) ω_s ≈ 1740 rad/s,
-      ω h ≈ 0.09) is integrated but no switch is crossed: measured ≈ 1.5e-7 c0, passes.
+      ω h ≈ 0.09) is integrated but no switch is crossed: measured ≈ 1.5e-7 c0.
     * periodic impacts / preset ``off`` (quasi-periodic Poincaré section): every entry into and
-      exit from contact crosses the kink of the contact force; measured 3.1e-3 and 1.2e-3 c0.
+      exit from contact crosses the kink of the contact force; with the steps split at the
+      switch, measured 2.6e-5 and 1.8e-5 c0 (3.1e-3 and 1.2e-3 c0 unsplit).
     """
     make, (lo, hi) = RUB_CASES[case]
     err, rho_max, frac = half_step_error(make())
@@ -134,6 +129,78 @@ def test_default_step_with_rub(case):
           f"in contact {100 * frac:.1f} % of records")
     assert rho_max > 1.01 and lo <= frac <= hi  # it rubs, in the way the case says
     assert err < 1e-4
+
+
+def contact_entry(p, settle_s=2.0, probe=1e-4):
+    """(state, t): the start of the first ``probe``-long step into contact after ``settle_s``
+    of run-up from rest."""
+    c0 = p.amb.air_gap_m
+    s, t = fixed_step(p, settle_s, DEFAULT_STEP)[-1], settle_s
+    for _ in range(1000):
+        a = fixed_step(p, probe, probe, record=probe, state0=s, t0=t)[-1]
+        if math.hypot(s[0], s[1]) <= c0 < math.hypot(a[0], a[1]):
+            return s, t
+        s, t = a, t + probe
+    raise AssertionError("no contact within 0.1 s")
+
+
+def piecewise_reference(p, state0, t0, t_end, record):
+    """DOP853 (rtol 1e-13, atol 1e-16 c0) restarted at every contact switch, each piece on a
+    smooth right-hand side (the contact force, MODEL.md §1.2, continued across r = c0 while in
+    contact, absent while not), the switch located on DOP853's dense output.  Returns the
+    states every ``record`` s and the switch times."""
+    P, G, Om, c0 = pack_plant(p), law_vector(p), p.rotor.spin_speed_rad_s, p.amb.air_gap_m
+    P0 = P.copy()
+    P0[P_KR] = 0.0
+    kr, mur, m = P[P_KR], P[P_MUR], P[P_M]
+
+    def rhs(t, s, on):
+        vx, vy, ax, ay = rk4.deriv(s[0], s[1], s[2], s[3], G, Om * t, Om, 0.0, P0)
+        if on:
+            q = kr * (1.0 - c0 / math.hypot(s[0], s[1])) / m
+            ax, ay = ax - q * (s[0] - mur * s[1]), ay - q * (s[1] + mur * s[0])
+        return [vx, vy, ax, ay]
+
+    def switch(t, s, on):
+        return s[0] ** 2 + s[1] ** 2 - c0 ** 2
+
+    switch.terminal = True
+    times = t0 + record * np.arange(1, int(round(t_end / record)) + 1)
+    s, t, on, out, switches = np.array(state0, dtype=np.float64), t0, False, [], []
+    while True:
+        switch.direction = -1.0 if on else 1.0
+        sol = solve_ivp(rhs, (t, times[-1]), s, method="DOP853", rtol=1e-13, atol=1e-16 * c0,
+                        t_eval=times[times > t], events=switch, args=(on,))
+        assert sol.success
+        out.append(np.asarray(sol.y).reshape(4, -1).T)
+        if sol.status != 1:
+            return np.vstack(out), switches
+        t, s, on = sol.t_events[0][0], sol.y_events[0][0], not on
+        switches.append(t)
+
+
+@pytest.mark.parametrize("case", ["periodic impacts", "preset off"])
+def test_contact_crossing_keeps_fourth_order(case):
+    """The steps that cross r = c0 are split at the crossing: through one impact (entry and
+    exit, 4 ms from just before it), errors at h = 100, 50, 25, 12.5 µs against a reference
+    restarted at each switch fall by 12..20 per halving (measured 15.9–17.1), and 2.3e-7 /
+    3.3e-7 c0 at the default step.  The same kernel unsplit (``contact_events=False``) fails
+    that band (ratios 0.2–24, erratic): the test would see a missing split."""
+    p = RUB_CASES[case][0]()
+    c0, record, t_end = p.amb.air_gap_m, 4e-4, 4e-3
+    s0, t0 = contact_entry(p)
+    ref, switches = piecewise_reference(p, s0, t0, t_end, record)
+    assert len(switches) == 2 and switches[-1] < t0 + t_end - record  # in and out of contact
+    steps = [1e-4, 5e-5, 2.5e-5, 1.25e-5]
+    errs = {k: [pos_err(fixed_step(p, t_end, h, record, s0, t0, kernel), ref, c0) for h in steps]
+            for k, kernel in (("split", rk4), ("plain", plain_rk4))}
+    ratios = {k: [a / b for a, b in zip(e, e[1:])] for k, e in errs.items()}
+    for k in errs:
+        print(f"\n[{case}] {k}, vs DOP853 through one impact, max |error|/c0 at h = {steps}: "
+              + ", ".join(f"{e:.3e}" for e in errs[k]) + "; ratios " + ", ".join(f"{r:.2f}" for r in ratios[k]))
+    assert all(12.0 <= r <= 20.0 for r in ratios["split"]), ratios
+    assert errs["split"][1] < 1e-6
+    assert not all(12.0 <= r <= 20.0 for r in ratios["plain"]), ratios
 
 
 def test_sampled_pd_converges_to_continuous():

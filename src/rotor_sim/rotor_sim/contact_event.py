@@ -4,32 +4,35 @@ leaves the stator (docs/NUMERICS.md §3).
 The rub force k_r (r − c0) H(r − c0) (:mod:`.rub_force`) is continuous at r = c0 but its slope
 jumps by k_r, so an RK4 step whose stages straddle the switch loses its order: on a ramp
 (s − ε)₊ the RK4/Simpson weights err by ≈ h ε / 6, an error *first* order in the distance ε
-from the kink to the step boundary.  :func:`make_contact_step` wraps one RK4 step so that no
-step straddles the switch by more than ``TOL`` of its length.
+from the kink to the step boundary.  :func:`make_contact_split` retakes the steps that cross
+the switch so that no part of them straddles it by more than ``TOL`` of its length.
 
 Method, per step of h seconds from state s0 (only when k_r > 0):
 
 1. Take the full step.  If s0 and the end lie on the same side of r = c0 (in contact iff
-   r > c0, the switch of :func:`.rub_force.rub_force`), accept it: the cost of a step that
-   crosses nothing is one square root.
+   r² > c0², the switch of :func:`.rub_force.rub_force` up to rounding, where the force is
+   nil anyway), accept it (:func:`crosses`): a step that crosses nothing costs two squared
+   radii more.
 2. Otherwise locate the crossing on the step fraction θ ∈ (0, 1) by Illinois (modified
-   regula falsi) on g(θ) = r(θ) − c0, where r(θ) is the radius reached by an RK4 step of θ h
+   regula falsi) on g(θ) = r(θ)² − c0², where r(θ) is the radius reached by an RK4 step of θ h
    **re-taken from s0**.  A step that ends before the crossing never sees the kink, so the
    crossing is that of the integrator's own 4th-order trajectory.  The iteration keeps a
    bracket [a, b] with a on the old side and b on the new one and stops when b − a ≤ ``TOL``
-   (or after ``MAX_ITER`` evaluations); the secant point is kept ``TOL``/4 inside the bracket,
-   so a root at an end still closes it.
+   (or after ``MAX_ITER`` evaluations; about 5 are needed); the secant point is kept
+   ``TOL``/4 inside the bracket, so a root at an end still closes it.
 3. Accept the step to θ = b (on the new side by construction, so the rest of the step starts
    where its state says it is), then take the rest of the step, checked the same way (an
    impact shorter than a step crosses twice); after ``MAX_EVENTS`` crossings in one step the
-   rest is taken unsplit.
+   rest is taken unsplit.  A contact that begins and ends inside one step (both ends on the
+   same side) is not seen; none occurs on the rig's rubbing points (docs/NUMERICS.md §3).
 
 Why not dense output (a cubic Hermite of the position from the full step's end points)?  It
 costs no extra evaluation to locate, but the full step straddles the kink, so its end point,
-and the cubic through it, carry that step's O(k_r/m · h³) error: the crossing would be found
-only to ~1e-4 of the step, which, the error being first order in ε, leaves a visible part of
-the kink error.  The re-taken steps cost 4 right-hand sides each, but only on the few steps per
-revolution that cross (the measured overhead is in docs/NUMERICS.md §3).
+and the cubic through it, carry that step's O(k_r/m · h³) error: on preset ``off`` it places
+the crossing 2e-5 of a step off (median; 8e-5 at most), and the error being first order in ε,
+that much of the kink error would stay.  The re-taken steps cost 4 right-hand sides each, but
+only on the few steps per revolution that cross (≈ 7 RK4 steps for such a step instead of 1;
+the measured overhead is in docs/NUMERICS.md §3).
 
 Everything is a function of the state alone (fixed tolerance, fixed caps): the result is
 deterministic and the same with or without numba.
@@ -40,10 +43,10 @@ from __future__ import annotations
 from .jit import njit
 from .plant import P_C0, P_KR
 
-#: bracket width on the step fraction at which a crossing is accepted (the kink error left is
-#: ≈ TOL h/6 of a straddling step's, ~1e-10 relative)
+#: bracket width on the step fraction at which a crossing is accepted: a part of a step then
+#: straddles the kink by at most TOL of its length, leaving ~2 TOL of an unsplit step's kink error
 TOL = 1e-10
-#: cap on the Illinois evaluations per crossing (typically 4–8 are needed)
+#: cap on the Illinois evaluations per crossing (about 5 are needed)
 MAX_ITER = 60
 #: crossings handled within one step; beyond, the rest of the step is taken unsplit
 MAX_EVENTS = 4

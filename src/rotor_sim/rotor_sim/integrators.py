@@ -11,7 +11,9 @@ four pole currents (A) from the state and a float64 vector ``G`` of its own para
   and samples one Poincaré point per revolution.
 
 The shaft phase inside a step follows φ(s) = φ0 + Ω0 s + ½ Ω̇ s² exactly, so a speed ramp
-is integrated without error in the phase.
+is integrated without error in the phase.  A step in which the rotor touches or leaves the
+stator is split at the crossing (:mod:`.contact_event`), which keeps RK4's 4th order through
+the kink of the contact force; steps that cross nothing are the plain RK4 step.
 """
 
 from __future__ import annotations
