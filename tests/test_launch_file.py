@@ -52,9 +52,10 @@ def _const(node) -> str:
 
 
 def _options(pkg: str, exe: str) -> dict[str, object]:
-    """The node's OPTIONS table, read from its source: {name: default}."""
-    src = ast.parse((ROOT / "src" / pkg / pkg / f"{exe}.py").read_text())
-    return {c.args[0].value: ast.literal_eval(c.args[1]) for c in _calls(src, "Option")}
+    """The node's OPTIONS table (imported: rclpy is installed here): {name: default}."""
+    import importlib
+
+    return {o.name: o.default for o in importlib.import_module(f"{pkg}.{exe}").OPTIONS}
 
 
 def _console_scripts(pkg: str) -> dict[str, str]:

@@ -2,13 +2,15 @@
 
 Writes into the output directory: ``params.yaml`` (the ROS 2 parameters file every node was
 given), ``logs/<node>.log``, ``sim_stats.json``, ``monitor_summary.json`` and
-``summary.json`` (what is printed at the end).
+``summary.json`` (what is printed at the end); unless recording is off, the monitor's
+rosbag2 bag ``bag/`` and its Rerun recording ``twin.rrd`` (docs/RECORDING.md).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import time
 from pathlib import Path
@@ -39,13 +41,38 @@ def prepare_out_dir(out: Path) -> Path:
     return out
 
 
-def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_up_s: float) -> dict:
-    return {
-        "rotor_sim": {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
-                      "wait_subscribers": 2, "run_up_s": float(run_up_s),
-                      "stats_file": str(out / "sim_stats.json")},
-        "rotor_monitor": {"summary_file": str(out / "monitor_summary.json")},
-    }
+def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_up_s: float,
+                 record: bool = True, rerun: str = "save") -> dict:
+    monitor = {"summary_file": str(out / "monitor_summary.json"), "rerun": rerun,
+               "rerun_file": str(out / RRD_FILE) if rerun == "save" else "", "nice": 0 if lockstep else 10}
+    sim = {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
+           "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json")}
+    if record:
+        monitor["record_dir"] = str(out / BAG_DIR)
+        if lockstep:  # the loop does not wait for the monitor: give it 10 s of history to catch up from
+            sim["qos_depth"] = monitor["qos_depth"] = 10000
+    return {"rotor_sim": sim, "rotor_monitor": monitor}
+
+
+BAG_DIR, RRD_FILE = "bag", "twin.rrd"
+
+
+def _niced(name: str, lockstep: bool, record: bool) -> list[str]:
+    """Who yields the CPU: in real time the monitor (nice option), in a recorded lockstep run, whose
+    results do not depend on timing, the loop, so that the monitor it does not wait for keeps up."""
+    if lockstep and record and name != "rotor_monitor" and shutil.which("nice"):
+        return ["nice", "-n", "10"]
+    return []
+
+
+def check_outputs_free(out: Path, record: bool, rerun: str) -> None:
+    """Refuse, before anything starts, to write over the bag or the .rrd of an earlier run."""
+    bag = out / BAG_DIR
+    if record and bag.exists() and (not bag.is_dir() or any(bag.iterdir())):
+        raise ParameterError(f"--out {out}: {bag} already holds a bag; choose another --out (bags are never "
+                             "overwritten)")
+    if rerun == "save" and (out / RRD_FILE).exists():
+        raise ParameterError(f"--out {out}: {out / RRD_FILE} exists; choose another --out")
 
 
 def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> Path:
@@ -59,16 +86,18 @@ def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> P
 
 def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
         run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
-        timeout_s: float | None = None) -> int:
+        timeout_s: float | None = None, record: bool = True, rerun: str = "save") -> int:
     report = stability(p)
     if not report.stable and not allow_unstable:
         raise ParameterError("the linearised loop is unstable: " + "; ".join(report.reasons)
                              + " (use --allow-unstable to run anyway)")
     out = prepare_out_dir(out)
-    params_file = write_params_file(p, out, node_options(out, duration_s, lockstep, rtf, run_up_s), source)
+    check_outputs_free(out, record, rerun)
+    params_file = write_params_file(p, out, node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun),
+                                    source)
     sup = Supervisor(isolated_env(domain_id))
-    nodes = {name: NodeProcess(name, node_argv(module, [params_file]), out / "logs" / f"{name}.log")
-             for name, module in NODES}
+    nodes = {name: NodeProcess(name, _niced(name, lockstep, record) + node_argv(module, [params_file]),
+                               out / "logs" / f"{name}.log") for name, module in NODES}
     interrupted = []
 
     def on_signal(signum, _frame):
@@ -123,6 +152,10 @@ def print_summary(s: dict, out: Path) -> None:
               f"{sim.get('latency_p99_s', float('nan')) * 1e3:.3f} ms   missed periods {sim.get('missed_periods')}")
     if mon:
         print(f"  monitor: {mon.get('samples')} samples, rub fraction {mon.get('rub_fraction', 0):.4f}")
+    rec = mon.get("recording") or {}
+    if rec.get("bag"):
+        gaps = ", ".join(f"{t} {n}" for t, n in rec.get("missing", {}).items() if n) or "none"
+        print(f"  recorded {rec.get('received')} messages to {rec['bag']}; missing samples: {gaps}")
     for name in s["failed_nodes"]:
         print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
     if s["interrupted"]:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from rotor_sim.params import ParameterError
 
-from . import cli_params, cli_run, cli_simulate
+from . import cli_bifurcation, cli_orbit, cli_params, cli_replay, cli_run, cli_simulate, cli_to_rerun
 from .param_source import add_param_args, params_from_args
 
 
@@ -49,6 +49,40 @@ def build_parser() -> argparse.ArgumentParser:
                     help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
     sr.add_argument("--allow-unstable", action="store_true",
                     help="run even when the linearised loop is unstable")
+    sr.add_argument("--no-record", action="store_true",
+                    help="do not record the topics to OUT/bag (rosbag2 MCAP, docs/RECORDING.md)")
+    sr.add_argument("--rerun", choices=("spawn", "connect", "save", "serve", "off"), default="save",
+                    help="stream to Rerun: save OUT/twin.rrd (default), serve on 127.0.0.1:9876, connect to a "
+                         "viewer, spawn one, or off")
+
+    sp_replay = sub.add_parser("replay", help="republish a recorded bag with its original timing and /clock",
+                               description="Publish every message of a rosbag2 bag (OUT/bag of a run) with the "
+                                           "recorded timing, scaled by --rate; /clock included.")
+    sp_replay.add_argument("bag", help="bag directory")
+    sp_replay.add_argument("--rate", type=float, default=1.0, metavar="R", help="speed factor (default 1)")
+    sp_replay.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
+    sp_replay.add_argument("--loop", action="store_true", help="start over at the end, until interrupted")
+    sp_replay.add_argument("--wait", type=float, default=5.0, metavar="S",
+                           help="wait up to S s for a subscriber on every topic before starting (default 5)")
+    sp_replay.add_argument("--domain-id", type=int, default=None, metavar="N", help="ROS_DOMAIN_ID to publish on")
+
+    sp_rr = sub.add_parser("to-rerun", help="convert a recorded bag into a Rerun recording (.rrd)",
+                           description="Write the Rerun recording of a bag: the entities and layout of a live run.")
+    sp_rr.add_argument("bag", help="bag directory")
+    sp_rr.add_argument("--out", metavar="FILE", default=None, help="the .rrd to write (default BAG.rrd)")
+
+    sb = sub.add_parser("bifurcation", help="continuation sweep of a dimensionless group: diagram and data",
+                        description="Sweep one group of MODEL.md §2 on a preset's rig (continuous PD law, each "
+                                    "point continued from the previous one), label every point (periodic-n, "
+                                    "quasi-periodic, chaotic, unbounded) and draw r/c0 of the Poincaré points.")
+    add_param_args(sb)
+    cli_bifurcation.add_args(sb)
+
+    so = sub.add_parser("orbit", help="one point: time series, orbit, Poincaré map and spectrum in one PNG",
+                        description="Integrate a preset (continuous PD law) past its transient and draw it, "
+                                    "titled with its reference label.")
+    add_param_args(so)
+    cli_orbit.add_args(so)
 
     ss = sub.add_parser("simulate", help="run the closed loop offline and summarise it",
                         description="Integrate the plant under the PD law offline with the same "
@@ -64,6 +98,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command == "replay":
+            return cli_replay.run(args.bag, args.rate, args.topics, args.loop, args.wait, args.domain_id)
+        if args.command == "to-rerun":
+            return cli_to_rerun.run(args.bag, args.out)
         p, source = params_from_args(args)
         if args.command == "params":
             return cli_params.run(p, source, args.json, args.ros_params)
@@ -79,7 +117,11 @@ def main(argv: list[str] | None = None) -> int:
             label = Path(args.config).stem if args.config else (args.preset or "default")
             out = Path(args.out) if args.out else Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}"
             return cli_run.run(p, source, args.duration, args.lockstep, out, args.real_time_factor, args.run_up,
-                               args.allow_unstable, args.domain_id)
+                               args.allow_unstable, args.domain_id, record=not args.no_record, rerun=args.rerun)
+        if args.command == "bifurcation":
+            return cli_bifurcation.run(p, source, args)
+        if args.command == "orbit":
+            return cli_orbit.run(p, source, args)
         if args.command == "simulate":
             if not (args.duration > 0):
                 raise ParameterError(f"--duration: expected a positive number of seconds, got {args.duration}")

@@ -1,0 +1,26 @@
+#!/bin/sh
+# The figures of docs/PHENOMENA.md, exactly as generated (run from the repository root after
+# `make`, i.e. with .venv installed).  About 10 minutes on the shared 2-core machine.
+set -e
+T=.venv/bin/rotor-twin
+D=docs/figures
+# bifurcation diagrams in the detuning sigma, without control, weak PD, tuned PD (MODEL.md §3)
+$T bifurcation --preset off_quasi     --param sigma --range -0.15 1.2 --points 136 --sweep both --out $D --name bifurcation-off-sigma --no-progress
+$T bifurcation --preset pd_weak_quasi --param sigma --range -0.15 1.2 --points 136 --sweep both --out $D --name bifurcation-pd_weak-sigma --no-progress
+$T bifurcation --preset pd_tuned      --param sigma --range -0.4 1.2 --points 161 --sweep both --out $D --name bifurcation-pd_tuned-sigma --no-progress
+# the regime windows, magnified
+$T bifurcation --preset off_quasi     --param sigma --range -0.075 -0.03 --points 91  --sweep both --out $D --name bifurcation-off-sigma-zoom --no-progress
+$T bifurcation --preset pd_weak_quasi --param sigma --range -0.05 0.05   --points 101 --sweep both --out $D --name bifurcation-pd_weak-sigma-zoom --no-progress
+# the other swept groups: eccentricity (claim 1); derivative gain and asymmetry at the controlled
+# natural frequency Ω̄ = 0.87, and proportional gain (claim 5)
+$T bifurcation --preset off_quasi --set Omega=0.85 --param f --range 0.02 0.4 --points 39 --sweep both --out $D --name bifurcation-off-f --no-progress
+$T bifurcation --preset pd_tuned --set Omega=0.87 --param kd      --range 0.02 1.0 --points 50 --sweep both --out $D --name bifurcation-pd_tuned-kd --no-progress
+$T bifurcation --preset pd_tuned --param kp      --range 0.0 2.0  --points 41 --sweep both --out $D --name bifurcation-pd_tuned-kp --no-progress
+$T bifurcation --preset pd_tuned --set Omega=0.87 --param lambda1 --range 0.0 0.95 --points 39 --sweep both --out $D --name bifurcation-pd_tuned-lambda1 --no-progress
+# one figure per regime (orbit, Poincaré map, spectrum), and the tuned PD
+for p in off_period3 off_quasi off_chaos pd_weak_period3 pd_weak_quasi pd_weak_chaos pd_tuned; do
+  $T orbit --preset $p --revs 600 --out $D/orbit-$p.png
+done
+# the same magnified window coloured by the sliding-window classifier (rotor_monitor.classifier)
+$T bifurcation --preset off_quasi --param sigma --range -0.075 -0.03 --points 91 --sweep both --classes window --out $D --name bifurcation-off-sigma-zoom-window --no-progress
+$T bifurcation --preset pd_weak_quasi --param sigma --range -0.05 0.05 --points 101 --sweep both --classes window --out $D --name bifurcation-pd_weak-sigma-zoom-window --no-progress

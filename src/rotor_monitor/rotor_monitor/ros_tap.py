@@ -1,0 +1,219 @@
+"""The monitor's raw subscriptions (rclpy glue for :mod:`.topic_recorder` and :mod:`.rerun_stream`).
+
+Each tapped topic gets one subscription that takes the serialized message (``raw=True``: no
+decoding for recording); the bytes go to the recorder with the receive time, to the raw
+handlers (the Rerun stream reads its few fields from the bytes, :mod:`.cdr_fields`), and are
+decoded once for the node's own callbacks.  The node subscribes through
+:meth:`Tap.create_subscription`: a topic that is tapped anyway is not subscribed twice (a
+subscription costs ~20-40 µs of CPU per message in rclpy, more than recording it).  A topic
+whose type is not known in advance is subscribed once a publisher shows up on the graph (as
+``ros2 bag record`` does).  The channel of a topic is created at its first message, with the
+QoS its publishers offer.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from . import cdr_fields
+from .bag_writer import default_qos, qos_dict
+from .topic_recorder import TWIN_TOPICS, TopicRecorder
+
+
+def message_class(type_name: str):
+    """``"geometry_msgs/msg/PointStamped"`` -> the Python message class."""
+    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+class Tap:
+    """Raw subscriptions on ``topics`` (recorded when ``recorder`` is given) and on the topics of
+    ``raw_handlers`` (``{topic: [callable(bytes)]}``, subscribed even when not recorded)."""
+
+    def __init__(self, node: Node, topics: Iterable[str], recorder: TopicRecorder | None, qos_depth: int,
+                 raw_handlers: dict[str, list[Callable]] | None = None, poll_s: float = 0.1):
+        self.node = node
+        self.recorder = recorder
+        self.depth = qos_depth
+        self.handlers: dict[str, list[Callable]] = {}
+        self.raw_handlers = {t: list(h) for t, h in (raw_handlers or {}).items()}
+        self.recorded = list(dict.fromkeys(topics)) if recorder is not None else []
+        self.types: dict[str, str] = {}
+        self.classes: dict[str, type] = {}
+        self.subs = {}
+        self.started: set[str] = set()
+        self.pending = [t for t in dict.fromkeys([*self.recorded, *self.raw_handlers]) if not self._try_subscribe(t)]
+        self.timer = node.create_timer(poll_s, self.tick)
+
+    def create_subscription(self, msg_type, topic: str, callback: Callable, qos):
+        """Deliver ``topic`` to ``callback`` (decoded): through the tap when it is tapped, else through
+        a subscription of its own (as ``Node.create_subscription``)."""
+        if topic in self.subs and self.classes[topic] is msg_type:
+            self.handlers.setdefault(topic, []).append(callback)
+            return self.subs[topic]
+        return self.node.create_subscription(msg_type, topic, callback, qos)
+
+    def _try_subscribe(self, topic: str) -> bool:
+        type_name = TWIN_TOPICS.get(topic)
+        if type_name is None:
+            found = dict(self.node.get_topic_names_and_types()).get(topic)
+            if not found:
+                return False
+            type_name = found[0]
+        qos = QoSProfile(depth=self.depth, reliability=ReliabilityPolicy.RELIABLE)
+        cls = message_class(type_name)
+        self.types[topic], self.classes[topic] = type_name, cls
+        self.subs[topic] = self.node.create_subscription(cls, topic, functools.partial(self._on, topic), qos,
+                                                         raw=True)
+        return True
+
+    def _offered(self, topic: str) -> list[dict]:
+        infos = self.node.get_publishers_info_by_topic(topic)
+        return [qos_dict(i.qos_profile) for i in infos] or [default_qos(self.depth)]
+
+    def _on(self, topic: str, data: bytes) -> None:
+        recv_ns = time.time_ns()
+        rec = self.recorder
+        if rec is not None and topic in self.types and topic in self.recorded:
+            try:
+                if topic not in self.started:
+                    self.started.add(topic)
+                    rec.add_topic(topic, self.types[topic], self._offered(topic))
+                rec.on_message(topic, data, recv_ns)
+            except OSError as exc:  # e.g. the disk is full: stop recording, keep monitoring
+                self.node.get_logger().error(f"recording stopped: {exc}")
+                self.recorded = []
+        for h in self.raw_handlers.get(topic, ()):
+            h(data)
+        hs = self.handlers.get(topic)
+        if hs:
+            msg = deserialize_message(data, self.classes[topic])
+            for h in hs:
+                h(msg)
+
+    def tick(self) -> None:
+        """Subscribe to topics that appeared; let the writer close a chunk that is due."""
+        if self.pending:
+            self.pending = [t for t in self.pending if not self._try_subscribe(t)]
+        if self.recorder is not None:
+            self.recorder.tick()
+
+    def close(self) -> None:
+        """Register the topics that never had a message (so the bag lists every requested topic)."""
+        if self.recorder is None:
+            return
+        for topic in self.recorded:
+            if topic in self.types and topic not in self.started:
+                self.started.add(topic)
+                self.recorder.add_topic(topic, self.types[topic], [default_qos(self.depth)])
+
+
+RERUN_MODES = ("spawn", "connect", "save", "serve", "off")  # rerun_stream.MODES, without importing rerun
+
+
+def rerun_file_for(opt: dict) -> str:
+    """The .rrd of ``save`` mode: ``rerun_file``, else ``twin.rrd`` next to the bag, else none."""
+    if opt["rerun_file"]:
+        return opt["rerun_file"]
+    if opt["record_dir"]:
+        return str(Path(opt["record_dir"]).resolve().parent / "twin.rrd")
+    return ""
+
+
+class Outputs:
+    """The monitor's recording (bag) and Rerun stream, set up from its options."""
+
+    def __init__(self, node: Node, opt: dict, params, period_ns: int):
+        self.log = node.get_logger()
+        if opt.get("nice"):
+            renice(opt["nice"])
+        self.recorder = None
+        self.rerun = None
+        if opt["record_dir"]:
+            from rotor_sim.params import ParameterError, to_ros_yaml
+
+            from .topic_recorder import twin_bag_writer
+
+            try:
+                writer = twin_bag_writer(opt["record_dir"], params, to_ros_yaml(params),
+                                         source="rotor_monitor parameters", compression=opt["record_compression"],
+                                         chunk_size=opt["record_chunk_bytes"], flush_interval_s=opt["record_flush_s"])
+            except OSError as exc:
+                raise ParameterError(f"record_dir: {exc}") from None
+            self.recorder = TopicRecorder(writer, period_ns)
+        mode = opt["rerun"]
+        path = rerun_file_for(opt)
+        if mode != "off" and not (mode == "save" and not path):
+            from .rerun_stream import open_stream
+
+            try:
+                self.rerun = open_stream(mode, params.amb.air_gap_m, path=path, url=opt["rerun_url"],
+                                         port=opt["rerun_port"])
+            except (RuntimeError, ValueError, OSError) as exc:
+                self.log.error(f"rerun {mode}: {exc}; not streaming to rerun")
+        raw = {}
+        if self.rerun is not None:
+            raw = {"/amb/coil_currents": [self._currents], "/rotor/contact": [self._contact]}
+        topics = [t.strip() for t in opt["record_topics"].split(",") if t.strip()]
+        self.tap = Tap(node, topics, self.recorder, opt["qos_depth"], raw, poll_s=min(0.1, opt["record_flush_s"] / 2))
+        self.create_subscription = self.tap.create_subscription
+
+    def displacement(self, msg) -> None:
+        if self.rerun is not None:
+            st = msg.header.stamp
+            self.rerun.displacement(st.sec * 1_000_000_000 + st.nanosec, msg.point.x, msg.point.y)
+
+    def _currents(self, data: bytes) -> None:
+        self.rerun.currents(cdr_fields.stamp_ns(data), cdr_fields.joint_effort(data))
+
+    def _contact(self, data: bytes) -> None:
+        fx, fy, _ = cdr_fields.wrench_force(data)
+        self.rerun.contact(cdr_fields.stamp_ns(data), fx, fy)
+
+    def close(self) -> dict:
+        """Finish the bag and the .rrd; the recording summary (counts, drops)."""
+        out = {}
+        if self.recorder is not None:
+            try:
+                self.tap.close()
+                self.recorder.close()
+            except OSError as exc:
+                _info(self.log, f"recording: the bag could not be finished: {exc}")
+            out = self.recorder.summary()
+            _info(self.log, f"recording {out.get('bag')}: {self.recorder.drop_report()}")
+        if self.rerun is not None:
+            self.rerun.close()
+            out["rerun_rows"] = dict(self.rerun.rows)
+        return out
+
+
+def renice(increment: int) -> None:
+    """Raise the nice value of every thread of this process (Linux applies nice per thread, and the
+    DDS threads, which do much of the receiving, exist before the node does)."""
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    tids = [int(t) for t in os.listdir("/proc/self/task")] if os.path.isdir("/proc/self/task") else [0]
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, base + increment))
+        except OSError:
+            pass
+
+
+def _info(logger, text: str) -> None:
+    """Log at exit: after a SIGINT/SIGTERM the context (and /rosout) is already shut down."""
+    import rclpy
+
+    if rclpy.ok():
+        logger.info(text)
+    else:
+        print(f"[rotor_monitor] {text}", file=sys.stderr, flush=True)

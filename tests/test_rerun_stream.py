@@ -1,0 +1,95 @@
+"""The Rerun stream (pure, no DDS): a synthetic run saved to .rrd passes ``rerun rrd verify``, lists the
+expected entities with one row per sample, rub events are logged on their transitions, and the
+``serve`` sink listens on 127.0.0.1 only."""
+
+from __future__ import annotations
+
+import math
+import socket
+
+import pytest
+import rrd_tools
+from rotor_monitor.ros_tap import RERUN_MODES
+
+from rotor_monitor import rerun_stream
+
+T = 1_000_000
+C0 = 5e-4
+PER_SAMPLE = [("/displacement/x", "Scalars:scalars"), ("/displacement/y", "Scalars:scalars"),
+              ("/rho/value", "Scalars:scalars"), ("/orbit/rotor", "Points2D:positions"),
+              ("/currents", "Scalars:scalars"), ("/rub/force", "Scalars:scalars")]
+
+
+def synthetic(stream, n: int) -> int:
+    """n samples of an orbit that leaves the air gap every other 100 samples; returns the rub transitions."""
+    transitions, rubbing = 0, False
+    for k in range(n):
+        r = C0 * (1.1 if (k // 100) % 2 else 0.8)
+        x, y = r * math.cos(0.41 * k), r * math.sin(0.41 * k)
+        stream.displacement(k * T, x, y)
+        stream.currents(k * T, [1.25 + 1e-3 * k, 1.25, 1.25, 1.25])
+        f = 8.75e6 * max(0.0, math.hypot(x, y) - C0)
+        stream.contact(k * T, f, 0.0)
+        if (f > 0) != rubbing:
+            rubbing, transitions = f > 0, transitions + 1
+    return transitions
+
+
+def test_saved_recording_verifies_and_has_a_row_per_sample(tmp_path):
+    path = tmp_path / "twin.rrd"
+    s = rerun_stream.open_stream("save", C0, path=path)
+    n = 2001
+    transitions = synthetic(s, n)
+    s.close()
+    res = rrd_tools.verify(path)
+    assert res.returncode == 0, res.stdout + res.stderr
+    entities = rrd_tools.stats_entities(path)
+    assert {e for e, _ in PER_SAMPLE} | {"/orbit/stator", "/orbit/path", "/displacement/air_gap", "/rho/air_gap",
+                                         "/rub/events"} <= entities
+    rows = rrd_tools.rows(path)
+    for key in PER_SAMPLE:
+        assert rows[key] == n, key
+    assert rows[("/orbit/stator", "LineStrips2D:strips")] == 1  # static, logged once
+    assert rows[("/rub/events", "TextLog:text")] == transitions == 20
+    assert rows[("/orbit/path", "LineStrips2D:strips")] == s.batches == rows[("/rho/air_gap", "Scalars:scalars")] / 2
+    assert s.rows["/displacement/x"] == n
+
+
+def test_blueprint_and_modes():
+    assert isinstance(rerun_stream.blueprint(), rerun_stream.rrb.Blueprint)
+    assert rerun_stream.MODES == RERUN_MODES
+    assert rerun_stream.open_stream("off", C0) is None
+    with pytest.raises(ValueError, match="accepted"):
+        rerun_stream.open_stream("viewer", C0)
+    with pytest.raises(ValueError, match="rerun_file"):
+        rerun_stream.open_stream("save", C0)
+
+
+def _listening(port: int) -> set[str]:
+    """Local addresses with a socket listening on ``port`` (from /proc/net/tcp and tcp6)."""
+    out = set()
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = open(name).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            addr, p = local.rsplit(":", 1)
+            if state == "0A" and int(p, 16) == port:
+                out.add(addr)
+    return out
+
+
+def test_serve_binds_to_loopback_only():
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    s = rerun_stream.open_stream("serve", C0, port=port)
+    try:
+        synthetic(s, 300)
+        s.flush()
+        assert _listening(port) == {"0100007F"}  # 127.0.0.1, and nothing on 0.0.0.0 or ::
+    finally:
+        s.close()
+    assert s.server.poll() is not None and not _listening(port)  # the server it started is gone
