@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 PKGS   := src/rotor_sim src/rotor_controller src/rotor_monitor
-RUN_ARGS ?= --duration 10
+RUN_ARGS ?= --duration 10 --lockstep
 
 .PHONY: run test bench lint presets docs clean
 

@@ -126,7 +126,24 @@ def timeit(fn, repeat, cpu=None):
 
 
 def peak_rss_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+    """Peak RSS of this process, MiB: ``resource.getrusage`` (ru_maxrss, KiB on Linux)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def peak_rss_own_mib() -> float:
+    """Peak RSS of this process image only (VmHWM, reset at exec), MiB.
+
+    For the subprocess: on Linux ru_maxrss survives exec, so a child started from a 200 MiB
+    parent reports at least the parent's size at fork; VmHWM does not.
+    """
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    return peak_rss_mib()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -225,6 +242,7 @@ def single_trajectory(periods: int, repeat: int) -> dict:
         final_state=tr.state[-1].tolist(),
         rho_max=float(tr.rho.max()),
         peak_rss_mib=peak_rss_mib(),
+        peak_rss_own_mib=peak_rss_own_mib(),
     )
 
 
@@ -616,7 +634,8 @@ def main(argv=None) -> int:
 
     total = time.perf_counter() - t_start
     print(f"\nC. peak RSS of the whole run: {peak_rss_mib():.0f} MiB"
-          + (f" (no-JIT subprocess: {nojit['peak_rss_mib']:.0f} MiB)" if nojit else ""))
+          + f" (VmHWM {peak_rss_own_mib():.0f} MiB)"
+          + (f"; no-JIT subprocess: VmHWM {nojit['peak_rss_own_mib']:.0f} MiB" if nojit else ""))
     print(f"total wall time {total:.0f} s; load average at end {os.getloadavg()[0]:.2f}")
 
     missed = jit["loop_rtf"] < TARGET_RTF or any(

@@ -21,7 +21,7 @@ import numpy as np
 from rotor_sim.presets import preset
 
 
-def run(out: Path, duration: float, lockstep: bool, rate: float, domain: int) -> dict:
+def run(out: Path, duration: float, lockstep: bool, rate: float, domain: int, record: bool = False) -> dict:
     p = preset("pd")
     step = p.numerics.step_s
     n = max(1, round((1.0 / rate) / step))
@@ -34,6 +34,8 @@ def run(out: Path, duration: float, lockstep: bool, rate: float, domain: int) ->
            "--out", str(out / "run"), "--run-up", "0", "--domain-id", str(domain)]
     if lockstep:
         cmd.append("--lockstep")
+    if not record:
+        cmd += ["--no-record", "--rerun", "off"]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", RERUN_ANALYTICS="0")
     subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=duration * 20 + 120)
     summary = json.loads((out / "run" / "summary.json").read_text())
@@ -41,9 +43,9 @@ def run(out: Path, duration: float, lockstep: bool, rate: float, domain: int) ->
     return summary, stats
 
 
-def real_time(duration: float, rate: float, domain: int) -> dict:
+def real_time(duration: float, rate: float, domain: int, record: bool = False) -> dict:
     with tempfile.TemporaryDirectory() as d:
-        summary, st = run(Path(d), duration, False, rate, domain)
+        summary, st = run(Path(d), duration, False, rate, domain, record)
     lat = np.array(st.get("latencies_s") or [np.nan]) * 1e3
     ticks = st["ticks"]
     return {"rate_hz": rate, "ticks": ticks, "wall_s": st.get("wall_s", np.nan),
@@ -79,6 +81,9 @@ def main(argv=None) -> int:
         if r["missed_pct"] < 1.0 and not r["unbounded"]:
             held = rate
     print(f"highest rate held (missed < 1 %): {held:g} Hz" if held else "no rate held (missed < 1 %)")
+    r = real_time(a.duration, 1000.0, domain, record=True)
+    print(f"1 kHz with recording (bag + rerun .rrd): rt p50 {r['rt_p50_ms']:.3f} ms, p99 {r['rt_p99_ms']:.3f} ms, "
+          f"missed {r['missed_pct']:.3f} %, rho max {r['rho_max']:.3f}")
     ls = lockstep(a.duration, domain)
     print(f"lockstep: {ls['periods']} periods in {ls['wall_s']:.2f} s wall (first to last answer) = "
           f"{ls['periods_per_s']:.0f} periods/s")

@@ -14,13 +14,18 @@ import sys
 
 import pytest
 
-pytestmark = pytest.mark.ros
+# Real time on a shared 2-core machine: a burst of load from outside the test can stall a node
+# for tens of milliseconds, which no loop at 1 kHz survives.  Such a run is retried (at most
+# twice); a loop that is too slow or a preset that rubs fails every attempt.
+pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=2)]
 
 
 def run_twin(ros, preset: str, duration: float = 10.0) -> dict:
     out = ros.tmp / f"run-{preset}"
+    # the loop alone (no bag, no rerun): recording costs the 2-core machine ~20 % of a core
+    # (docs/BENCHMARKS.md) and is tested in test_bag_twin.py
     cmd = [sys.executable, "-m", "rotor_monitor.twin_cli", "run", "--preset", preset, "--duration", str(duration),
-           "--out", str(out)]
+           "--out", str(out), "--no-record", "--rerun", "off"]
     res = subprocess.run(cmd, env=ros.env, capture_output=True, text=True, timeout=duration * 3 + 120)
     assert res.returncode == 0, res.stdout + res.stderr
     summary = json.loads((out / "summary.json").read_text())

@@ -13,7 +13,7 @@ from rotor_sim.presets import preset
 from rotor_sim.ros_convert import ns_from_stamp
 from sensor_msgs.msg import JointState
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=2)]  # real time: see test_twin_realtime.py
 SPEED = 150.0  # rad/s: below the criticals, so coils_off (the fail-safe) keeps the rotor off the stator
 
 

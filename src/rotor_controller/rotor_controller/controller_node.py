@@ -49,7 +49,7 @@ class ControllerNode(Node):
         self.warn = KindThrottle(self.get_logger())
         self.dropped = 0
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        out_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        out_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a lagging recorder keeps all
         self.pub = self.create_publisher(JointState, "/amb/coil_currents", out_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", out_qos)
         self.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)

@@ -15,6 +15,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -222,6 +223,12 @@ class SimNode(Node):
         return None
 
     def on_exit(self):
+        # a reliable reader that is behind gets the rest only while the publisher lives: wait for acks
+        for pub in (self.pub_clock, self.pub_disp, self.pub_vel, self.pub_shaft, self.pub_contact, self.pub_diag):
+            try:
+                pub.wait_for_all_acked(Duration(seconds=2.0))
+            except Exception:  # the context may already be shut down (SIGINT): nothing to wait for
+                break
         path = self.opt["stats_file"]
         if path:
             doc = {"ticks": self.engine.k, "rho_max": self.engine.rho_max, "unbounded": self.engine.unbounded,
