@@ -14,6 +14,7 @@ import os
 import sys
 
 from .classifier import HOP_REV, WINDOW_REV, Verdict, classify_series
+from .cli_params import json_safe
 from .series import SeriesError
 from .series_files import load_series
 
@@ -41,17 +42,6 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--section-phase", type=float, default=0.0, metavar="RAD",
                     help="shaft phase of the Poincaré section (default 0)")
     return ap
-
-
-def json_safe(obj):
-    """NaN and ±inf (not JSON) become null, recursively."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    return obj
 
 
 def _fmt(v, spec: str) -> str:
