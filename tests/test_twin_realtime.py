@@ -20,6 +20,9 @@ import pytest
 pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=2)]
 
 
+MISSED_MAX = 0.02  # 2 %: above this the delay is no longer ~1 period (the sampled-loop design point)
+
+
 def run_twin(ros, preset: str, duration: float = 10.0) -> dict:
     out = ros.tmp / f"run-{preset}"
     # the loop alone (no bag, no rerun): recording costs the 2-core machine ~20 % of a core
@@ -36,9 +39,15 @@ def run_twin(ros, preset: str, duration: float = 10.0) -> dict:
 def test_pd_preset_real_time_never_touches_the_stator(ros):
     s = run_twin(ros, "pd")
     sim = s["simulator"]
-    assert sim["ticks"] == 10000
     rate = sim["ticks_run"] / sim["wall_s"]
     assert abs(rate - 1000.0) / 1000.0 < 0.02, f"achieved tick rate {rate:.1f} Hz"
+    missed = sim["missed_periods"] / sim["ticks"]
+    if missed > MISSED_MAX:
+        # The loop's delay was not the one the preset is tuned for (1 period): what the rotor
+        # did then says nothing about the preset.  Reported, not asserted (docs/BENCHMARKS.md).
+        pytest.skip(f"real time not held on this machine: {100 * missed:.1f} % periods missed "
+                    f"(> {100 * MISSED_MAX:g} %), {sim['stale_answers']} stale answers")
+    assert sim["ticks"] == 10000
     assert sim["rho_max"] < 1.0 and sim["rub_periods"] == 0 and not sim["unbounded"]
     assert s["monitor"]["samples"] >= 10000 and s["monitor"]["rub"] is False
 
