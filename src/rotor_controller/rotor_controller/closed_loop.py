@@ -22,7 +22,9 @@ from rotor_sim.trajectory import Trajectory
 from .pd_law import SampledPD, law_vector, pd_currents, pole_currents
 
 rk4_pd = make_rk4(pd_currents)
-_batch_pd = make_rk4_batch(pd_currents)
+#: The batch kernel of the continuous PD loop (see rotor_sim.integrators.make_rk4_batch), public for
+#: analyses that drive it themselves (reference_labels: Benettin pairs).
+batch_pd = make_rk4_batch(pd_currents)
 
 
 def _check_periods(n_periods) -> int:
@@ -105,7 +107,7 @@ def batch_poincare(points: list[TwinParams], n_rev: int, steps_per_rev: int = 40
     states = np.zeros((npts, 4)) if states0 is None else np.array(states0, dtype=np.float64).reshape(npts, 4)
     phi = np.broadcast_to(np.asarray(phase0, dtype=np.float64), (npts,)).copy()
     out = np.empty((npts, int(n_rev), 4))
-    _batch_pd(states, G, phi, omega, int(steps_per_rev), int(n_rev), P, out)
+    batch_pd(states, G, phi, omega, int(steps_per_rev), int(n_rev), P, out)
     return out, states
 
 

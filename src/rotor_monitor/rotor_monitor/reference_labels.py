@@ -64,7 +64,7 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from rotor_controller.closed_loop import _batch_pd, batch_poincare
+from rotor_controller.closed_loop import batch_pd, batch_poincare
 from rotor_controller.pd_law import law_vector
 from rotor_sim.groups import natural_frequency
 from rotor_sim.jit import JIT_ENABLED
@@ -87,7 +87,7 @@ RUB_TOL = 1e-6
 
 #: the batch kernel of ``closed_loop`` (continuous PD), called directly so that one revolution
 #: per call does not re-pack the parameter points (the public ``batch_poincare`` re-packs them)
-_batch_kernel = _batch_pd
+_batch_kernel = batch_pd
 
 #: thread choice of the one-revolution kernel calls of :func:`benettin` (docs/PHENOMENA.md §5):
 #: a call of 4 members × 400 steps took 0.14 ms on 2 numba threads and 0.28 ms on one when the

@@ -1,6 +1,6 @@
 """Named parameter presets.
 
-``default`` is a plausible laboratory rig (docs/PRESETS.md gives the reasoning): a 3 kg disk
+``default`` is a plausible laboratory rig (docs/MODEL_CHOICES.md and docs/PHENOMENA.md give the reasoning): a 3 kg disk
 on a 350 kN/m shaft (ω_s = 342 rad/s, 54 Hz), a 0.5 mm air gap, a four-pole AMB of 200 turns
 and 3 cm² poles at 1.25 A bias, a PD law sampled at 1 kHz with one period of delay, spinning
 at 410 rad/s (3,900 rpm, Ω̄ = 1.2, just above the first critical).  Its groups are close to
