@@ -3,8 +3,8 @@
 
 Run from the repository root with the project's venv::
 
-    .venv/bin/python bench/bench_integrator.py            # full run, ~1-2 min on 2 cores
-    .venv/bin/python bench/bench_integrator.py --quick    # smoke run, ~20 s
+    .venv/bin/python bench/bench_integrator.py            # full run, ~70 s on 2 quiet cores
+    .venv/bin/python bench/bench_integrator.py --quick    # smoke run, ~12 s
 
 Sections (every figure is measured in this run; ratios are against a baseline measured in the
 same run):
@@ -25,8 +25,13 @@ B. Batch.  ``closed_loop.batch_poincare`` (continuous PD law, parallel numba ker
    both are compared with a tight DOP853 reference at the Poincaré instants, and solve_ivp's
    tolerance is walked down a ladder until it is at least as accurate as the RK4 batch (see
    ``--help`` of the options and the printout for the exact criterion).  solve_ivp runs on an
-   evenly spaced subset of the sweep and its time per trajectory is extrapolated.
-C. Memory: peak RSS of this process (``resource.getrusage``) before and after the batch.
+   evenly spaced subset of the sweep and its time per trajectory is extrapolated.  When the
+   kernel has the ``contact_events`` switch, A also times the plain kernel as a baseline.
+C. Memory: peak RSS of this process (``resource.getrusage``) before and after the batch; the
+   subprocess's own peak (VmHWM: ru_maxrss would include the parent's size, kept across exec).
+
+Contention checks: the CPU time / wall time of the fastest runs is recorded; below 0.95 of a
+core (A) or 0.9 of the threads (B) the printout says WARNING contended: do not quote those.
 
 Speed is measured here, never in the tests.  The machine is shared and noisy: timings are the
 best of ``--repeat`` runs (load from other processes only ever adds time), with the median and
@@ -65,7 +70,7 @@ def parse_args(argv=None):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     ap.add_argument("--quick", action="store_true",
-                    help="small sizes for a smoke run (~20 s): fewer periods, 64 points, 20 revolutions, "
+                    help="small sizes for a smoke run (~12 s): fewer periods, 64 points, 20 revolutions, "
                     "4 solve_ivp points, preset 'off' only")
     g = ap.add_argument_group("A. single trajectory")
     g.add_argument("--periods", type=int, default=20000,

@@ -56,10 +56,10 @@ def test_monitor_options_of_a_run(tmp_path):
 
 def test_the_monitor_records_every_twin_topic_by_default():
     from rotor_monitor.monitor_node import OPTIONS
-    from rotor_monitor.topic_recorder import TWIN_TOPICS
+    from rotor_monitor.topic_recorder import RECORDED_TOPICS
 
     default = {o.name: o.default for o in OPTIONS}["record_topics"]
-    assert default.split(",") == list(TWIN_TOPICS)
+    assert default.split(",") == list(RECORDED_TOPICS)
 
 
 def test_to_rerun_converts_a_bag(tmp_path, capsys):

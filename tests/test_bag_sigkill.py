@@ -18,7 +18,7 @@ from ros_harness import MODULES, write_params
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 from rotor_monitor.bag_recovery import BagReadError, main, read_messages, scan_mcap
-from rotor_monitor.topic_recorder import TWIN_TOPICS
+from rotor_monitor.topic_recorder import RECORDED_TOPICS
 from rotor_sim.presets import preset
 from rotor_sim.ros_convert import ns_from_stamp
 
@@ -64,7 +64,7 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
     store = get_typestore(Stores.ROS2_JAZZY)
     ks = {}
     with Reader(fixed) as r:
-        assert {c.topic: c.msgtype for c in r.connections} == {t: TWIN_TOPICS[t] for t in rep.per_topic}
+        assert {c.topic: c.msgtype for c in r.connections} == {t: RECORDED_TOPICS[t] for t in rep.per_topic}
         for c, _, raw in r.messages():
             m = store.deserialize_cdr(raw, c.msgtype)
             st = m.clock if c.topic == "/clock" else m.header.stamp
@@ -95,6 +95,6 @@ def test_sigterm_and_sigint_finish_the_bag(ros, sig):
     assert rep.complete and rep.per_topic.get("/diagnostics", 0) >= 3
     with Reader(bag) as r:
         assert r.topics["/diagnostics"].msgcount == rep.per_topic["/diagnostics"]
-        assert set(r.topics) == set(TWIN_TOPICS)  # every requested topic is listed, even with no message
+        assert set(r.topics) == set(RECORDED_TOPICS)  # every requested topic is listed, even with no message
     assert "recording" in ros.procs.log("monitor")
     assert rrd_tools.verify(ros.tmp / "twin.rrd").returncode == 0  # the .rrd is finished too

@@ -36,7 +36,7 @@ from rotor_controller.closed_loop import simulate_sampled
 from rotor_controller.pd_law import law_vector, pole_currents
 from rotor_monitor.bag_recovery import bag_metadata, scan_mcap
 from rotor_monitor.cli_to_rerun import convert
-from rotor_monitor.topic_recorder import TWIN_TOPICS
+from rotor_monitor.topic_recorder import RECORDED_TOPICS
 from rotor_sim.params import to_ros_yaml
 from rotor_sim.presets import preset
 from rotor_sim.ros_convert import POLE_NAMES, ns_from_stamp
@@ -145,7 +145,7 @@ def run(tmp_path_factory):
 def test_every_topic_with_its_type_and_every_sample_once(run):
     assert run.code == 0, run.log
     msgs, types, counts = read_bag(run.bag)
-    assert types == TWIN_TOPICS
+    assert types == RECORDED_TOPICS
     T = round(1e9 / run.p.controller.rate_hz)
     for topic in SIM_TOPICS:
         ks = prefix(msgs, topic, T)
@@ -260,7 +260,7 @@ def test_replay_into_a_fresh_monitor_reproduces_the_counts(run, tmp_path):
     assert procs.all_gone()
     _, _, original = read_bag(run.bag)
     msgs, types, replayed = read_bag(tmp_path / "replayed")
-    assert types == TWIN_TOPICS
+    assert types == RECORDED_TOPICS
     for topic in [*SIM_TOPICS, CURRENTS]:
         assert replayed[topic] == original[topic], topic
     assert replayed["/diagnostics"] >= original["/diagnostics"]  # the bag's and the new monitor's own

@@ -152,6 +152,11 @@ def print_summary(s: dict, out: Path) -> None:
               f"{sim.get('latency_p99_s', float('nan')) * 1e3:.3f} ms   missed periods {sim.get('missed_periods')}")
     if mon:
         print(f"  monitor: {mon.get('samples')} samples, rub fraction {mon.get('rub_fraction', 0):.4f}")
+        cls = mon.get("classification") or {}
+        if cls.get("last_class"):
+            period = f" (period {cls['last_period']})" if cls.get("last_period") else ""
+            print(f"  motion: {cls['last_class']}{period}, confidence {cls['last_confidence']:.2f}; "
+                  f"windows {cls['window_counts']}")
     rec = mon.get("recording") or {}
     if rec.get("bag"):
         gaps = ", ".join(f"{t} {n}" for t, n in rec.get("missing", {}).items() if n) or "none"

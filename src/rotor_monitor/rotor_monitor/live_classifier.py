@@ -65,3 +65,49 @@ class LiveClassifier:
             self._last_point_t = float(section.t[new][-1])
         self.last = res
         return res, section.t[new], section.z[new]
+
+
+class StampJoiner:
+    """Joins the displacement, velocity and shaft messages of one sample by their stamp."""
+
+    PARTS = ("displacement", "velocity", "shaft")
+
+    def __init__(self, max_pending: int = 5000):
+        self.pending: dict[int, dict] = {}
+        self.max_pending = max_pending
+
+    def add(self, part: str, stamp_ns: int, values: tuple):
+        """Returns (stamp_ns, {part: values}) once all three parts of a sample are in, else None."""
+        d = self.pending.setdefault(stamp_ns, {})
+        d[part] = values
+        if len(d) == len(self.PARTS):
+            return stamp_ns, self.pending.pop(stamp_ns)
+        while len(self.pending) > self.max_pending:
+            self.pending.pop(next(iter(self.pending)))
+        return None
+
+
+class ClassHistory:
+    """Counts the live verdicts and keeps their changes, for the run summary."""
+
+    def __init__(self):
+        self.counts: dict[str, int] = {}
+        self.changes: list[dict] = []
+        self.last: WindowResult | None = None
+
+    def add(self, res: WindowResult) -> bool:
+        """Record a window's verdict; True when the class (or period) changed."""
+        key = res.cls if res.period is None else f"{res.cls}-{res.period}"
+        self.counts[key] = self.counts.get(key, 0) + 1
+        changed = self.last is None or (self.last.cls, self.last.period) != (res.cls, res.period)
+        if changed:
+            self.changes.append({"t_s": res.t_end, "class": res.cls, "period": res.period,
+                                 "confidence": res.confidence})
+        self.last = res
+        return changed
+
+    def summary(self) -> dict:
+        last = self.last
+        return {"last_class": last.cls if last else None, "last_period": last.period if last else None,
+                "last_confidence": last.confidence if last else None, "window_counts": self.counts,
+                "changes": self.changes[-50:]}

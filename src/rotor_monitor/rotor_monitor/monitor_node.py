@@ -14,12 +14,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rotor_sim.ros_convert import diagnostic, ns_from_stamp, period_ns
+from rotor_sim.ros_convert import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
 from rotor_sim.ros_main import run_node
 from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
+from sensor_msgs.msg import JointState
 
+from .live_classifier import ClassHistory, LiveClassifier, StampJoiner
 from .loop_summary import LoopSummary
 from .ros_tap import RERUN_MODES, Outputs
+from .topic_recorder import RECORDED_TOPICS
 
 OPTIONS = (
     Option("summary_period_s", 1.0, "s", "wall time between /diagnostics summaries", 0.05, 3600.0),
@@ -28,9 +31,8 @@ OPTIONS = (
     Option("summary_file", "", "", "write the run's summary (JSON) here on exit; empty = do not"),
     Option("record_dir", "", "", "record record_topics into this rosbag2 (MCAP) bag directory, which must not "
            "exist yet; empty = do not record (docs/RECORDING.md)"),
-    Option("record_topics", "/clock,/rotor/displacement,/rotor/velocity,/rotor/shaft,/rotor/contact,"
-           "/amb/coil_currents,/diagnostics", "", "topics to record, comma-separated (any topic: an unknown one "
-           "is subscribed once a publisher appears)"),
+    Option("record_topics", ",".join(RECORDED_TOPICS), "", "topics to record, comma-separated (any topic: an "
+           "unknown one is subscribed once a publisher appears)"),
     Option("record_compression", "zstd", "", "compression of the bag's chunks", choices=("zstd", "lz4", "none")),
     Option("record_chunk_bytes", 1048576, "B", "close a chunk at this size", 1024, 1 << 30),
     Option("record_flush_s", 0.5, "s", "close a chunk at least this often: after a SIGKILL the bag holds all "
@@ -41,6 +43,9 @@ OPTIONS = (
            "recording)"),
     Option("rerun_url", "", "", "connect mode: rerun+http://HOST:PORT/proxy; empty = the local viewer"),
     Option("rerun_port", 9876, "1", "serve mode: port of the gRPC server (bound to 127.0.0.1 only)", 1, 65535),
+    Option("classify", True, "", "classify the motion live on sliding windows (/monitor/motion, /monitor/poincare)"),
+    Option("window_rev", 128.0, "rev", "classification window, shaft revolutions (docs/CLASSIFIER.md)", 32.0, 100000.0),
+    Option("hop_rev", 32.0, "rev", "revolutions between two classifications", 1.0, 100000.0),
     Option("nice", 0, "1", "raise this process's nice value at start: the monitor only observes the loop, so "
            "the simulator and the controller keep the CPU they need (rotor-twin run: 10)", 0, 19),
 )
@@ -61,6 +66,13 @@ class MonitorNode(Node):
         # through the outputs' tap: a topic it records is not subscribed twice
         self.outputs.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
         self.outputs.create_subscription(Vector3Stamped, "/rotor/velocity", self.on_velocity, qos)
+        if self.opt["classify"]:
+            self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
+                                       self.params.numerics.poincare_phase_rad)
+            self.joiner, self.history = StampJoiner(), ClassHistory()
+            self.pub_motion = self.create_publisher(DiagnosticArray, "/monitor/motion", qos)
+            self.pub_poincare = self.create_publisher(PointStamped, "/monitor/poincare", qos)
+            self.outputs.create_subscription(JointState, "/rotor/shaft", self.on_shaft, qos)
         on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
         self.timer = self.create_timer(self.opt["summary_period_s"], self.report)
 
@@ -69,10 +81,51 @@ class MonitorNode(Node):
         self.summary.add(ns_from_stamp(msg.header.stamp) * 1e-9, msg.point.x, msg.point.y)
         self.last_rx = time.monotonic()
         self.outputs.displacement(msg)
+        self.join("displacement", msg.header.stamp, (msg.point.x, msg.point.y))
 
     def on_velocity(self, msg: Vector3Stamped):
-        """Velocity samples are counted (recorded from the recording issue on)."""
+        """Velocity samples: counted, and joined with their displacement for the classifier."""
         self.velocity_samples += 1
+        self.join("velocity", msg.header.stamp, (msg.vector.x, msg.vector.y))
+
+    def on_shaft(self, msg: JointState):
+        """Shaft phase of a sample, for the stroboscopic section."""
+        if len(msg.position) == 1:
+            self.join("shaft", msg.header.stamp, (msg.position[0],))
+
+    def join(self, part: str, stamp, values):
+        if not self.opt["classify"]:
+            return
+        done = self.joiner.add(part, ns_from_stamp(stamp), values)
+        if done is None:
+            return
+        k, d = done
+        self.live.add(k * 1e-9, *d["displacement"], *d["velocity"], d["shaft"][0])
+        if self.live.due():
+            self.publish_class(*self.live.classify())
+
+    def publish_class(self, res, pt, pz):
+        """The window's verdict on /monitor/motion, its new Poincaré points, a change on /diagnostics."""
+        for t, z in zip(pt, pz):
+            p = PointStamped()
+            p.header.stamp, p.header.frame_id = stamp_from_ns(int(round(t * 1e9))), STATE_FRAME
+            p.point.x, p.point.y = float(z.real), float(z.imag)
+            self.pub_poincare.publish(p)
+        if res is None:
+            return
+        ev = res.evidence
+        values = {"period": res.period if res.period is not None else "none", "confidence": res.confidence,
+                  "reason": res.reason, "cluster_count": ev.cluster_count, "broadband": ev.broadband,
+                  "zero_one_K": ev.zero_one_K if ev.zero_one_K is not None else "none",
+                  "rub_fraction": ev.rub_fraction, "rho_max": ev.rho_max, "window_start_s": res.t_start}
+        stamp = stamp_from_ns(int(round(res.t_end * 1e9)))
+        msg = diagnostic(stamp, "rotor_monitor: motion class", "rotor_monitor", "OK", res.cls, values)
+        self.pub_motion.publish(msg)
+        if self.history.add(res):
+            level = "OK" if res.cls == "periodic" and not ev.rub_fraction else "WARN"
+            text = f"motion class now {res.cls}" + (f" (period {res.period})" if res.period else "")
+            self.pub_diag.publish(diagnostic(stamp, "rotor_monitor: motion class", "rotor_monitor", level, text,
+                                             values))
 
     def report(self):
         """Publish the once-a-second summary."""
@@ -98,7 +151,9 @@ class MonitorNode(Node):
         recording = self.outputs.close()  # finish the bag (summary, drops) and the .rrd
         if self.opt["summary_file"]:
             with open(self.opt["summary_file"], "w") as fh:
-                json.dump({**self.summary.totals(), "recording": recording}, fh, indent=2)
+                cls = self.history.summary() if self.opt["classify"] else None
+                json.dump({**self.summary.totals(), "classification": cls, "recording": recording}, fh, indent=2,
+                          default=str)
 
 
 def main(args=None):

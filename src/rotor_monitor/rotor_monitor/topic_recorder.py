@@ -27,6 +27,12 @@ TWIN_TOPICS = {
     "/amb/coil_currents": "sensor_msgs/msg/JointState",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
+#: What the monitor itself publishes (live classification), recorded by default too.
+MONITOR_TOPICS = {
+    "/monitor/motion": "diagnostic_msgs/msg/DiagnosticArray",
+    "/monitor/poincare": "geometry_msgs/msg/PointStamped",
+}
+RECORDED_TOPICS = {**TWIN_TOPICS, **MONITOR_TOPICS}
 #: Topics published once per control period, stamped k·T (sample k).
 PERIODIC_TOPICS = frozenset(TWIN_TOPICS) - {"/diagnostics"}
 
