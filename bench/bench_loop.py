@@ -54,6 +54,24 @@ def real_time(duration: float, rate: float, domain: int, record: bool = False) -
             "rho_max": st["rho_max"], "unbounded": st["unbounded"]}
 
 
+def echo_baseline(seconds: float, rate: float, domain: int) -> dict:
+    """The bare rclpy round trip (bench/rclpy_echo.py) at ``rate``, measured in this run."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    here = Path(__file__).with_name("rclpy_echo.py")
+    echo = subprocess.Popen([sys.executable, str(here), "echo", "--seconds", str(seconds)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        res = subprocess.run([sys.executable, str(here), "ping", "--rate", str(rate), "--seconds", str(seconds)],
+                             env=env, capture_output=True, text=True, timeout=seconds + 60)
+    finally:
+        echo.terminate()
+        echo.wait(timeout=10)
+    d = json.loads(res.stdout.strip().splitlines()[-1])
+    lat = np.array(d["latencies_s"][int(rate * 0.5):] or [np.nan]) * 1e3
+    return {"rate_hz": d["rate_hz"], "p50_ms": float(np.nanpercentile(lat, 50)),
+            "p99_ms": float(np.nanpercentile(lat, 99)), "max_ms": float(np.nanmax(lat))}
+
+
 def lockstep(duration: float, domain: int) -> dict:
     with tempfile.TemporaryDirectory() as d:
         summary, st = run(Path(d), duration, True, 1000.0, domain)
@@ -73,11 +91,17 @@ def main(argv=None) -> int:
     print(f"# closed loop over DDS, 3 processes, {os.cpu_count()} cores; {a.duration:g} s simulated per run")
     print(f"{'rate Hz':>8} {'ticks':>7} {'rt p50 ms':>10} {'rt p99 ms':>10} {'rt max ms':>10} {'missed %':>9} "
           f"{'rho max':>8}")
+    base = echo_baseline(min(a.duration, 5.0), 1000.0, domain)
+    print(f"baseline, bare rclpy echo at 1 kHz (bench/rclpy_echo.py): timer {base['rate_hz']:.0f} Hz, "
+          f"rt p50 {base['p50_ms']:.3f} ms, p99 {base['p99_ms']:.3f} ms, max {base['max_ms']:.3f} ms")
     held = None
     for rate in a.rates:
         r = real_time(a.duration, rate, domain)
         print(f"{r['rate_hz']:8.0f} {r['ticks']:7d} {r['rt_p50_ms']:10.3f} {r['rt_p99_ms']:10.3f} "
               f"{r['rt_max_ms']:10.3f} {r['missed_pct']:9.3f} {r['rho_max']:8.3f}")
+        if rate == 1000.0:
+            print(f"{'':8} twin / bare echo at 1 kHz: p50 x{r['rt_p50_ms'] / base['p50_ms']:.2f}, "
+                  f"p99 x{r['rt_p99_ms'] / base['p99_ms']:.2f}")
         if r["missed_pct"] < 1.0 and not r["unbounded"]:
             held = rate
     print(f"highest rate held (missed < 1 %): {held:g} Hz" if held else "no rate held (missed < 1 %)")
