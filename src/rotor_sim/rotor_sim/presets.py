@@ -27,7 +27,7 @@ WEAK_PD: dict[str, float] = {"p": 1.0, "d": 0.08}
 PRESETS: dict[str, tuple[str, dict[str, Any], dict[str, float]]] = {
     "default": ("the laboratory rig, PD control, 3,900 rpm", {}, {}),
     "pd": ("tuned for the 1 kHz twin (p = 0, d = 0.68): the shaft carries the negative bearing stiffness, the "
-           "derivative damps; stable up to 4 periods of delay, r/c0 <= 0.51 at every speed", {}, {}),
+           "derivative damps; stable up to 4 periods of delay, steady r/c0 <= 0.51 at every speed", {}, {}),
     "bias_only": ("coils at bias current, no feedback (negative stiffness k_s), 1,430 rpm: below "
                   "the bias-only critical of 242 rad/s",
                   {"controller": {"mode": "bias_only"}, "rotor": {"spin_speed_rad_s": 150.0}}, {}),
