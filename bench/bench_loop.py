@@ -89,11 +89,11 @@ def main(argv=None) -> int:
         a.duration, a.rates = 2.0, [1000.0, 2000.0]
     domain = 150 + os.getpid() % 50
     print(f"# closed loop over DDS, 3 processes, {os.cpu_count()} cores; {a.duration:g} s simulated per run")
-    print(f"{'rate Hz':>8} {'ticks':>7} {'rt p50 ms':>10} {'rt p99 ms':>10} {'rt max ms':>10} {'missed %':>9} "
-          f"{'rho max':>8}")
     base = echo_baseline(min(a.duration, 5.0), 1000.0, domain)
     print(f"baseline, bare rclpy echo at 1 kHz (bench/rclpy_echo.py): timer {base['rate_hz']:.0f} Hz, "
           f"rt p50 {base['p50_ms']:.3f} ms, p99 {base['p99_ms']:.3f} ms, max {base['max_ms']:.3f} ms")
+    print(f"{'rate Hz':>8} {'ticks':>7} {'rt p50 ms':>10} {'rt p99 ms':>10} {'rt max ms':>10} {'missed %':>9} "
+          f"{'rho max':>8}")
     held = None
     for rate in a.rates:
         r = real_time(a.duration, rate, domain)
