@@ -63,13 +63,10 @@ def parse_args(argv=None):
 def twin_stream(seconds: float):
     """``(frames, samples)``: the serialized messages of ``seconds`` of the twin at 1 kHz, in publishing
     order, as ``(topic, bytes, recv_ns)``, and the samples ``(t_ns, x, y, currents, fx, fy)``."""
-    from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
     from rclpy.serialization import serialize_message
-    from rosgraph_msgs.msg import Clock
     from rotor_controller.closed_loop import simulate_sampled
     from rotor_sim.presets import preset
-    from rotor_sim.ros_convert import STATE_FRAME, currents_msg, diagnostic, stamp_from_ns
-    from sensor_msgs.msg import JointState
+    from rotor_sim.ros_convert import currents_msg, diagnostic, stamp_from_ns, state_msgs
 
     p = preset("default")
     n = int(seconds * p.controller.rate_hz)
@@ -81,19 +78,9 @@ def twin_stream(seconds: float):
         st = stamp_from_ns(k * T)
         x, y, vx, vy = (float(v) for v in traj.state[k])
         cur = traj.currents[k] if k < n else traj.currents[k - 1]
-        d = PointStamped()
-        d.header.stamp, d.header.frame_id = st, STATE_FRAME
-        d.point.x, d.point.y = x, y
-        v = Vector3Stamped()
-        v.header = d.header
-        v.vector.x, v.vector.y = vx, vy
-        s = JointState(name=["shaft"], position=[float(traj.phase[k])], velocity=[float(traj.omega[k])])
-        s.header = d.header
-        c = WrenchStamped()
-        c.header = d.header
         recv = t_wall0 + k * T
-        msgs = [("/clock", Clock(clock=st)), ("/rotor/displacement", d), ("/rotor/velocity", v),
-                ("/rotor/shaft", s), ("/rotor/contact", c), ("/amb/coil_currents", currents_msg(st, cur))]
+        msgs = [*state_msgs(st, x, y, vx, vy, traj.phase[k], traj.omega[k]).items(),
+                ("/amb/coil_currents", currents_msg(st, cur))]
         if k % 1000 == 0:
             msgs.append(("/diagnostics", diagnostic(st, "rotor_sim: simulator", "rotor_sim", "OK", "running",
                                                     {"sim_time_s": k * 1e-3, "rho": 0.5, "ticks": k})))

@@ -58,3 +58,22 @@ def write_twin_bag(path: Path, t, x, y, phase=None, omega=None, vx=None, vy=None
                                  "velocity": om, "effort": []},
                                 log_time=ns, publish_time=ns)
     return path
+
+
+def read_with_rosbags(path: Path):
+    """Read a bag with the independent ``rosbags`` reader, the message types parsed from the
+    bag's own schemas (not a built-in type store): ``{topic: [(log_time, msg)]}``,
+    ``{topic: type}``, ``{topic: message count in metadata}``."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.EMPTY)
+    msgs, types = {}, {}
+    with Reader(path) as r:
+        for c in r.connections:
+            store.register(get_types_from_msg(c.msgdef.data, c.msgtype))
+            types[c.topic] = c.msgtype
+        counts = {t: info.msgcount for t, info in r.topics.items()}
+        for c, t, raw in r.messages():
+            msgs.setdefault(c.topic, []).append((t, store.deserialize_cdr(raw, c.msgtype)))
+    return msgs, types, counts

@@ -29,9 +29,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import rrd_tools
+from bag_fixtures import read_with_rosbags
 from ros_harness import MODULES, Processes, Recorder, fresh_domain_id, ros_env, write_params
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rotor_controller.closed_loop import simulate_sampled
 from rotor_controller.pd_law import law_vector, pole_currents
 from rotor_monitor.bag_recovery import bag_metadata, scan_mcap
@@ -87,19 +86,7 @@ def prefix(msgs, topic: str, T: int) -> list[int]:
     return [stamp_of(m) // T for _, m in msgs[topic]]
 
 
-def read_bag(path: Path):
-    """``{topic: [(log_time, msg)]}``, ``{topic: type}``, metadata counts: the independent reader, with
-    the message types parsed from the bag's own schemas (not from a built-in type store)."""
-    store = get_typestore(Stores.EMPTY)
-    msgs, types = {}, {}
-    with Reader(path) as r:
-        for c in r.connections:
-            store.register(get_types_from_msg(c.msgdef.data, c.msgtype))
-            types[c.topic] = c.msgtype
-        counts = {t: info.msgcount for t, info in r.topics.items()}
-        for c, t, raw in r.messages():
-            msgs.setdefault(c.topic, []).append((t, store.deserialize_cdr(raw, c.msgtype)))
-    return msgs, types, counts
+read_bag = read_with_rosbags
 
 
 @pytest.fixture(scope="module")

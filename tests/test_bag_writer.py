@@ -10,18 +10,17 @@ from pathlib import Path
 
 import pytest
 import yaml
-from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from bag_fixtures import read_with_rosbags
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import get_types_from_msg
 from rosgraph_msgs.msg import Clock
 from rotor_monitor.bag_recovery import BagReadError, read_messages, recover_bag, scan_mcap
 from rotor_monitor.bag_writer import BagExistsError, BagWriter, emit_yaml
 from rotor_monitor.topic_recorder import TWIN_TOPICS, SampleSequence, TopicRecorder, stamp_ns, twin_bag_writer
 from rotor_sim.params import TwinParams, to_ros_yaml
-from rotor_sim.ros_convert import currents_msg, diagnostic, stamp_from_ns
-from sensor_msgs.msg import JointState
+from rotor_sim.ros_convert import currents_msg, diagnostic, stamp_from_ns, state_msgs
 
 from rotor_monitor import msg_defs
 
@@ -48,19 +47,8 @@ def cdr(msg) -> bytes:
 def sample_msgs(k: int) -> dict:
     """One sample k of every twin topic, as the nodes publish it."""
     st = stamp_from_ns(k * T)
-    d = PointStamped()
-    d.header.stamp, d.header.frame_id = st, "amb_stator"
-    d.point.x, d.point.y = 1e-4 * k, -2e-4 * k
-    v = Vector3Stamped()
-    v.header = d.header
-    v.vector.x, v.vector.y = 0.5 * k, 0.25
-    s = JointState(name=["shaft"], position=[0.41 * k], velocity=[410.0])
-    s.header = d.header
-    c = WrenchStamped()
-    c.header = d.header
-    c.wrench.force.x = float(k % 3)
-    return {"/clock": Clock(clock=st), "/rotor/displacement": d, "/rotor/velocity": v, "/rotor/shaft": s,
-            "/rotor/contact": c, "/amb/coil_currents": currents_msg(st, [1.25, 1.5, 1.0, 0.75]),
+    return {**state_msgs(st, 1e-4 * k, -2e-4 * k, 0.5 * k, 0.25, 0.41 * k, 410.0, float(k % 3), 0.0),
+            "/amb/coil_currents": currents_msg(st, [1.25, 1.5, 1.0, 0.75]),
             "/diagnostics": diagnostic(st, "rotor_sim: simulator", "rotor_sim", "OK", "running", {"k": k})}
 
 
@@ -78,16 +66,9 @@ def write_bag(path: Path, n: int = 300, **kw) -> TopicRecorder:
 
 
 def rosbags_read(path: Path) -> tuple[dict, dict]:
-    """``{topic: [(log_time, msg)]}`` and ``{topic: type}``, decoded with types parsed from the bag's schemas."""
-    store = get_typestore(Stores.EMPTY)
-    out, types = {}, {}
-    with Reader(path) as r:
-        for c in r.connections:
-            store.register(get_types_from_msg(c.msgdef.data, c.msgtype))
-            types[c.topic] = c.msgtype
-        for c, t, raw in r.messages():
-            out.setdefault(c.topic, []).append((t, store.deserialize_cdr(raw, c.msgtype)))
-    return out, types
+    """``{topic: [(log_time, msg)]}`` and ``{topic: type}`` (see bag_fixtures.read_with_rosbags)."""
+    msgs, types, _ = read_with_rosbags(path)
+    return msgs, types
 
 
 def test_round_trip_read_by_rosbags(tmp_path):

@@ -58,7 +58,6 @@ class MonitorNode(Node):
         self.opt = declare_options(self, OPTIONS)
         self.summary = LoopSummary(self.params.amb.air_gap_m)
         self.last_rx = None
-        self.velocity_samples = 0
         self.last_report = time.monotonic()
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
@@ -84,8 +83,7 @@ class MonitorNode(Node):
         self.join("displacement", msg.header.stamp, (msg.point.x, msg.point.y))
 
     def on_velocity(self, msg: Vector3Stamped):
-        """Velocity samples: counted, and joined with their displacement for the classifier."""
-        self.velocity_samples += 1
+        """Velocity samples: joined with their displacement for the classifier."""
         self.join("velocity", msg.header.stamp, (msg.vector.x, msg.vector.y))
 
     def on_shaft(self, msg: JointState):

@@ -6,6 +6,8 @@ import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 #: Names of the four poles in /amb/coil_currents (JointState.name), in the law's order.
@@ -24,6 +26,25 @@ def ns_from_stamp(stamp) -> int:
 def period_ns(rate_hz: float) -> int:
     """The control period in whole nanoseconds (sample k is stamped k × period)."""
     return int(round(1e9 / rate_hz))
+
+
+def state_msgs(stamp, x: float, y: float, vx: float, vy: float, phase: float, omega: float,
+               fx: float = 0.0, fy: float = 0.0) -> dict:
+    """The simulator's messages of one sample, by topic: /clock, displacement (m), velocity (m/s),
+    shaft phase (rad) and speed (rad/s), contact force (N); all stamped ``stamp``."""
+    d = PointStamped()
+    d.header.stamp, d.header.frame_id = stamp, STATE_FRAME
+    d.point.x, d.point.y = float(x), float(y)
+    v = Vector3Stamped()
+    v.header = d.header
+    v.vector.x, v.vector.y = float(vx), float(vy)
+    s = JointState(name=["shaft"], position=[float(phase)], velocity=[float(omega)])
+    s.header = d.header
+    c = WrenchStamped()
+    c.header = d.header
+    c.wrench.force.x, c.wrench.force.y = float(fx), float(fy)
+    return {"/clock": Clock(clock=stamp), "/rotor/displacement": d, "/rotor/velocity": v, "/rotor/shaft": s,
+            "/rotor/contact": c}
 
 
 def currents_msg(stamp, currents) -> JointState:

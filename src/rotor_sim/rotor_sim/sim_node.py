@@ -22,7 +22,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from .ros_convert import STATE_FRAME, currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
+from .ros_convert import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
 from .ros_log import KindThrottle
 from .ros_main import run_node
 from .ros_params import Option, declare_options, declare_twin_params, on_set_validator
@@ -95,22 +95,12 @@ class SimNode(Node):
         e, k = self.engine, self.engine.k
         stamp = stamp_from_ns(k * self.period_ns)
         self.stats.sent(k, time.perf_counter())
-        self.pub_clock.publish(Clock(clock=stamp))
-        x, y, vx, vy = (float(v) for v in e.state)
-        d = PointStamped()
-        d.header.stamp, d.header.frame_id = stamp, STATE_FRAME
-        d.point.x, d.point.y = x, y
-        v = Vector3Stamped()
-        v.header = d.header
-        v.vector.x, v.vector.y = vx, vy
-        s = JointState(name=["shaft"], position=[e.shaft.phase], velocity=[e.shaft.omega])
-        s.header = d.header
         fx, fy = e.contact()
-        c = WrenchStamped()
-        c.header = d.header
-        c.wrench.force.x, c.wrench.force.y = float(fx), float(fy)
-        for pub, msg in ((self.pub_disp, d), (self.pub_vel, v), (self.pub_shaft, s), (self.pub_contact, c)):
-            pub.publish(msg)
+        msgs = state_msgs(stamp, *e.state, e.shaft.phase, e.shaft.omega, fx, fy)
+        for pub, topic in ((self.pub_clock, "/clock"), (self.pub_disp, "/rotor/displacement"),
+                           (self.pub_vel, "/rotor/velocity"), (self.pub_shaft, "/rotor/shaft"),
+                           (self.pub_contact, "/rotor/contact")):
+            pub.publish(msgs[topic])
 
     def publish_diagnostics(self):
         e = self.engine
