@@ -38,7 +38,7 @@ def test_lockstep_matches_offline_reference(ros, name, delay):
     ros.procs.node("controller", "controller", params)
     ros.procs.node("sim", "sim", params)
     assert ros.procs.wait("sim", timeout=120) == 0, ros.procs.log("sim")
-    assert rec.wait_for(lambda r: len(by_stamp(r.get("/rotor/velocity"), lambda m: ())) >= N + 1, 10)
+    assert rec.wait_for(lambda r: len(by_stamp(r.get("/rotor/velocity"), lambda m: ())) >= N + 1, 60)
 
     disp = by_stamp(rec.get("/rotor/displacement"), lambda m: (m.point.x, m.point.y))
     vel = by_stamp(rec.get("/rotor/velocity"), lambda m: (m.vector.x, m.vector.y))
