@@ -1,7 +1,8 @@
 """``monitor_node``: watches the twin's state topics and summarises them on /diagnostics.
 
 Once a second it publishes the peak radial displacement over the air gap, whether the rotor
-touched the stator, and the loop rate.  A missing simulator is reported as STALE.
+touched the stator, and the loop rate.  A missing simulator is reported as STALE; once samples
+had arrived, their stopping is an ERROR (``rotor_monitor: input``), and their return an OK.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rotor_controller.stale_watch import SampleClock, StaleWatch
 from rotor_sim.ros_convert import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
 from rotor_sim.ros_main import run_node
 from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
@@ -26,7 +28,8 @@ from .topic_recorder import RECORDED_TOPICS
 
 OPTIONS = (
     Option("summary_period_s", 1.0, "s", "wall time between /diagnostics summaries", 0.05, 3600.0),
-    Option("stale_after_s", 2.0, "s", "report STALE when no displacement arrived for this long", 0.1, 3600.0),
+    Option("stale_after_s", 0.5, "s", "no displacement for this long (wall time): the summary is STALE and, once "
+           "samples had arrived, an ERROR names the stale topic (an OK follows when they resume)", 0.05, 3600.0),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     Option("summary_file", "", "", "write the run's summary (JSON) here on exit; empty = do not"),
     Option("record_dir", "", "", "record record_topics into this rosbag2 (MCAP) bag directory, which must not "
@@ -57,7 +60,8 @@ class MonitorNode(Node):
         self.params = declare_twin_params(self)
         self.opt = declare_options(self, OPTIONS)
         self.summary = LoopSummary(self.params.amb.air_gap_m)
-        self.last_rx = None
+        self.watch = StaleWatch(self.opt["stale_after_s"])
+        self.clock = SampleClock()  # displacement stamps: an older one is a restarted simulator
         self.last_report = time.monotonic()
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
@@ -74,22 +78,64 @@ class MonitorNode(Node):
             self.outputs.create_subscription(JointState, "/rotor/shaft", self.on_shaft, qos)
         on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
         self.timer = self.create_timer(self.opt["summary_period_s"], self.report)
+        self.create_timer(0.1, self.check_stale)
 
     def on_displacement(self, msg: PointStamped):
         """Accumulate one sample."""
-        self.summary.add(ns_from_stamp(msg.header.stamp) * 1e-9, msg.point.x, msg.point.y)
-        self.last_rx = time.monotonic()
+        k = ns_from_stamp(msg.header.stamp)
+        self.alive(k)
+        self.summary.add(k * 1e-9, msg.point.x, msg.point.y)
         self.outputs.displacement(msg)
         self.join("displacement", msg.header.stamp, (msg.point.x, msg.point.y))
 
     def on_velocity(self, msg: Vector3Stamped):
         """Velocity samples: joined with their displacement for the classifier."""
+        self.alive()
         self.join("velocity", msg.header.stamp, (msg.vector.x, msg.vector.y))
 
     def on_shaft(self, msg: JointState):
         """Shaft phase of a sample, for the stroboscopic section."""
+        self.alive()
         if len(msg.position) == 1:
             self.join("shaft", msg.header.stamp, (msg.position[0],))
+
+    def alive(self, k: int | None = None):
+        """A sample arrived (``k``: a displacement stamp).  After a silence longer than
+        ``stale_after_s``, or when simulated time went backwards (a restarted simulator starts again
+        at sample 0), the classifier's window and the half-joined samples belong to another run:
+        start them afresh.  The recording and the run's totals go on."""
+        now = time.monotonic()
+        age = self.watch.age(now)
+        if self.watch.seen(now) == "recovered":
+            self.get_logger().info(f"input recovered: displacement again after {age:.2f} s")
+            self.publish_input("OK", f"recovered: /rotor/displacement again after {age:.2f} s", age)
+        newest = self.clock.newest_ns
+        back = k is not None and self.clock.update(k)
+        if back or (age is not None and age > self.opt["stale_after_s"]):
+            self.restart_windows()
+            if back:
+                self.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
+                                       f"{k * 1e-9:.4f} s (a new simulator run): classifier window restarted")
+
+    def restart_windows(self):
+        if self.opt["classify"]:
+            self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
+                                       self.params.numerics.poincare_phase_rad)
+            self.joiner = StampJoiner()
+
+    def check_stale(self):
+        if self.watch.check(time.monotonic()) == "stale":
+            self.get_logger().error(self._stale_text())
+            self.publish_input("ERROR", self._stale_text(), self.watch.age(time.monotonic()))
+
+    def _stale_text(self) -> str:
+        return f"stale input: no sample on /rotor/displacement for more than {self.opt['stale_after_s']:g} s"
+
+    def publish_input(self, level: str, text: str, age):
+        values = {"state": self.watch.state, "age_s": age if age is not None else "none",
+                  "stale_after_s": self.opt["stale_after_s"], "stale_count": self.watch.stale_count}
+        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_monitor: input", "rotor_monitor",
+                                         level, text, values))
 
     def join(self, part: str, stamp, values):
         if not self.opt["classify"]:
@@ -130,19 +176,23 @@ class MonitorNode(Node):
         now = time.monotonic()
         win = self.summary.window(now - self.last_report)
         self.last_report = now
-        if self.last_rx is None or now - self.last_rx > self.opt["stale_after_s"]:
-            level, text = "STALE", "no displacement from the simulator"
+        if self.watch.state != "fresh":
+            level, text = "STALE", ("waiting for the simulator: no displacement yet" if self.watch.state == "waiting"
+                                    else "no displacement from the simulator")
         elif win["rub"]:
             level, text = "WARN", f"rub: peak r/c0 = {win['peak_rho']:.3f}"
         else:
             level, text = "OK", f"no rub: peak r/c0 = {win['peak_rho']:.3f}"
         self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_monitor: motion", "rotor_monitor",
                                          level, text, win))
+        if self.watch.state == "stale":  # repeated while it lasts, like the summary (logged once)
+            self.publish_input("ERROR", self._stale_text(), self.watch.age(now))
 
     def apply_changes(self, candidate, opts):
         if set(opts) - {"stale_after_s"}:
             return f"{', '.join(sorted(set(opts) - {'stale_after_s'}))}: cannot change while running"
         self.opt.update(opts)
+        self.watch.stale_after_s = self.opt["stale_after_s"]
         return None
 
     def on_exit(self):

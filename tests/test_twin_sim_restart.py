@@ -1,0 +1,124 @@
+"""Kill the simulator with SIGKILL: the controller and the monitor report the stale input on
+/diagnostics; restart it: both report the recovery and the loop runs again from sample 0.
+
+The loop runs in lockstep, so both simulator runs are the same deterministic run from rest.
+That makes "the loop runs again" exact: the controller's answers to the second run equal, sample
+for sample, its answers to the first (no half-paired sample of the old run leaks into the new
+one).  The monitor restarts its classifier window when simulated time goes back (the old window
+would otherwise ignore every sample until t passes the first run's end), and its recorder keeps
+recording: the bag holds both runs.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import pytest
+from bag_fixtures import read_with_rosbags
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from ros_harness import write_params
+from rotor_sim.presets import preset
+from rotor_sim.ros_convert import ns_from_stamp
+from sensor_msgs.msg import JointState
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+STALE_AFTER_S = 0.5
+N_RUN = 2500  # samples per simulator run (2.5 s simulated; 32-rev classifier windows of 1.34 s at 150 rad/s)
+# Reporting bound: stale_after_s, plus the 0.1 s checking timer, plus delivery.  A node process
+# on this shared 2-core machine can be descheduled for a few hundred ms (seen up to ~0.4 s in the
+# real-time tests); 1.5 s of slack keeps the bound meaningful (3× stale_after_s) yet robust.
+REPORT_BOUND_S = STALE_AFTER_S + 1.5
+
+
+def inputs(rec, hw: str, level: int):
+    """(arrival index, status) of the ``<node>: input`` statuses of ``hw`` at ``level``."""
+    return [(i, s) for i, a in enumerate(rec.get("/diagnostics")) for s in a.status
+            if s.hardware_id == hw and s.name == f"{hw}: input" and s.level == level]
+
+
+def answers(msgs):
+    out = {}
+    for m in msgs:
+        out.setdefault(ns_from_stamp(m.header.stamp), tuple(m.effort))
+    return out
+
+
+def test_stale_reported_and_recovered_after_sim_restart(ros):
+    p = preset("pd").replace(rotor={"spin_speed_rad_s": 150.0})
+    bag = ros.tmp / "bag"
+    params = write_params(ros.tmp / "params.yaml", p, {
+        "rotor_sim": {"lockstep": True, "wait_subscribers": 2},
+        "rotor_controller": {"stale_after_s": STALE_AFTER_S},
+        "rotor_monitor": {"stale_after_s": STALE_AFTER_S, "record_dir": str(bag), "rerun": "off",
+                          "window_rev": 32.0, "hop_rev": 8.0}})
+    rec = ros.recorder({"/diagnostics": DiagnosticArray, "/amb/coil_currents": JointState,
+                        "/rotor/displacement": PointStamped, "/monitor/motion": DiagnosticArray})
+    ros.procs.node("controller", "controller", params)
+    ros.procs.node("monitor", "monitor", params)
+    # started before the simulator, for longer than stale_after_s: waiting, not stale
+    assert rec.wait_for(lambda r: any(s.hardware_id == "rotor_monitor" for a in r.get("/diagnostics")
+                                      for s in a.status), 30), ros.procs.log("monitor")
+    time.sleep(3 * STALE_AFTER_S)
+    ros.procs.node("sim", "sim", params)
+    assert rec.wait_for(lambda r: len(answers(r.get("/amb/coil_currents"))) >= N_RUN, 40), ros.procs.log("sim")
+    for hw in ("rotor_controller", "rotor_monitor"):
+        assert not inputs(rec, hw, DiagnosticStatus.ERROR), f"{hw} reported stale before the simulator ran"
+    motion_run1 = len(rec.get("/monitor/motion"))
+    assert motion_run1 >= 2, "the monitor classified nothing in the first run"
+
+    # -- kill: both report stale input, naming the topic, within the bound ----------------
+    ros.procs.kill("sim")
+    t_kill = time.monotonic()
+    n_diag, n_cur = len(rec.get("/diagnostics")), len(rec.get("/amb/coil_currents"))
+    run1 = answers(rec.get("/amb/coil_currents"))
+    delays = {}
+    for hw in ("rotor_controller", "rotor_monitor"):
+        assert rec.wait_for(lambda r, hw=hw: any(i >= n_diag for i, _ in inputs(r, hw, DiagnosticStatus.ERROR)), 10), \
+            f"{hw}: no stale ERROR on /diagnostics:\n" + ros.procs.log(hw.split("_")[1])
+        delays[hw] = time.monotonic() - t_kill
+        status = inputs(rec, hw, DiagnosticStatus.ERROR)[0][1]
+        assert "stale" in status.message and "/rotor/displacement" in status.message, status.message
+    assert max(delays.values()) <= REPORT_BOUND_S, delays
+    time.sleep(1.5)  # a second of silence: each node logs the change once and repeats the status at 1 Hz
+    for node in ("controller", "monitor"):
+        assert ros.procs.log(node).count("stale input") == 1, ros.procs.log(node)
+
+    # -- restart: both recover, the loop runs again from sample 0 --------------------------
+    n_diag = len(rec.get("/diagnostics"))
+    ros.procs.node("sim2", "sim", params)
+    for hw in ("rotor_controller", "rotor_monitor"):
+        assert rec.wait_for(lambda r, hw=hw: any(i >= n_diag for i, _ in inputs(r, hw, DiagnosticStatus.OK)), 40), \
+            f"{hw}: no recovery on /diagnostics"
+        ok = [s for i, s in inputs(rec, hw, DiagnosticStatus.OK) if i >= n_diag][0]
+        assert "recovered" in ok.message
+    assert rec.wait_for(lambda r: len(answers(r.get("/amb/coil_currents")[n_cur:])) >= N_RUN, 40), \
+        ros.procs.log("sim2")
+    run2 = answers(rec.get("/amb/coil_currents")[n_cur:])
+    assert min(run2) == 0, "the restarted simulator starts at sample 0"
+    common = sorted(set(run1) & set(run2))
+    assert len(common) >= N_RUN - 5, (len(run1), min(run1), max(run1), len(run2), max(run2), n_cur)
+    diff = [k for k in common if run1[k] != run2[k]]
+    assert not diff, f"{len(diff)} answers of the new run differ from the first run's, first at {diff[0]} ns"
+    # the monitor's live classifier works on the new run (stamps smaller than the first run's)
+    first_end = max(ns_from_stamp(m.header.stamp) for m in rec.get("/monitor/motion")[:motion_run1])
+    assert rec.wait_for(lambda r: any(ns_from_stamp(m.header.stamp) < first_end
+                                      for m in r.get("/monitor/motion")[motion_run1:]), 20), \
+        "no classification of the new run"
+    for node, text in (("controller", "pending samples dropped"), ("monitor", "classifier window restarted")):
+        assert text in ros.procs.log(node), ros.procs.log(node)
+
+    # -- the recording went on through both runs ------------------------------------------
+    ros.procs.kill("sim2", signal.SIGINT)  # the simulator first: it waits for its readers' acks
+    assert rec.drained("/rotor/displacement")
+    ros.procs.stop_all()
+    msgs, _, counts = read_with_rosbags(bag)
+    stamps = [ns_from_stamp(m.header.stamp) for _, m in msgs["/rotor/displacement"]]
+    assert stamps.count(0) >= 2, "the bag does not hold the second run's start"
+    back = [i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1]]
+    assert len(back) == 1 and stamps[back[0] - 1] >= N_RUN * 1_000_000 - 10_000_000, back
+    assert len(stamps) - back[0] >= N_RUN, "the bag stops short in the second run"
+    log_times = [t for t, _ in msgs["/rotor/displacement"]]
+    assert log_times == sorted(log_times)  # log time (receive time) keeps going forward
+    print(f"stale reported after {delays} s")
