@@ -20,6 +20,7 @@ for bit, pause or not, and r/c0 stays below 1 throughout.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -111,8 +112,17 @@ def lan_env(domain: int, discovery: str, lan: netns.Lan) -> dict[str, str]:
 
 
 def node_on(procs: Processes, lan: netns.Lan, host: str, params: Path) -> None:
-    procs.start(host, lan.exec_argv(host, ["nice", "-n", "10", sys.executable, "-m", MODULES[host],
+    """The node in its host's namespace; the loop's two nodes at nice 10, so that the monitor, which
+    the lockstep loop does not wait for, gets the CPU first (as in test_bag_twin)."""
+    nice = [] if host == "monitor" else ["nice", "-n", "10"]
+    procs.start(host, lan.exec_argv(host, [*nice, sys.executable, "-m", MODULES[host],
                                            "--ros-args", "--params-file", str(params)]))
+
+
+@functools.cache
+def reference(name: str):
+    """The offline sampled-data orbit of preset ``name``, samples 0..N (computed once)."""
+    return simulate_sampled(preset(name), n_periods=N).state
 
 
 def bag_counts(bag: Path) -> dict[str, int]:
@@ -153,7 +163,8 @@ def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
         # writer that exits first never repairs a sample lost on the way); histories hold the run
         "rotor_sim": {"lockstep": True, "duration_s": 20 * N * p.control_period_s, "wait_subscribers": 2,
                       "qos_depth": 4 * N, "stats_file": str(tmp_path / "sim.json")},
-        "rotor_monitor": {"record_dir": str(bag), "rerun": "off", "classify": False, "qos_depth": 4 * N,
+        "rotor_monitor": {"record_dir": str(bag), "record_compression": "none", "rerun": "off", "classify": False,
+                          "qos_depth": 4 * N,
                           "summary_file": str(tmp_path / "monitor.json")}})
     if discovery == "static_peers":
         lan.set_multicast(False)  # the bridge drops all multicast: the listed addresses are the only way
@@ -238,7 +249,7 @@ def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
             v = m.point if topic == DISP else m.vector
             first.setdefault((topic, k), (v.x, v.y))
     got = np.array([first[(DISP, k)] + first[("/rotor/velocity", k)] for k in range(N + 1)])
-    ref = simulate_sampled(p, n_periods=N).state
+    ref = reference("pd")
     err = np.abs(got - ref).max(axis=0) / np.abs(ref).max(axis=0)
     assert np.all(err <= 1e-12), err
     rho = np.hypot(got[:, 0], got[:, 1]) / p.amb.air_gap_m
