@@ -27,6 +27,7 @@ import signal
 import sys
 import time
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import netns
@@ -125,6 +126,10 @@ def reference(name: str):
     return simulate_sampled(preset(name), n_periods=N).state
 
 
+#: computes the reference (its JIT compilation takes seconds) while the test waits for the nodes
+_background = ThreadPoolExecutor(max_workers=1)
+
+
 def bag_counts(bag: Path) -> dict[str, int]:
     """Messages per topic in the closed chunks of the (still open) bag."""
     try:
@@ -155,6 +160,7 @@ def net_ns(pid: int) -> str:
 
 @pytest.mark.parametrize("discovery", ["subnet", "static_peers"])
 def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
+    ref_future = _background.submit(reference, "pd")
     p = preset("pd")
     T = round(1e9 / p.controller.rate_hz)
     bag = tmp_path / "bag"
@@ -249,7 +255,7 @@ def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
             v = m.point if topic == DISP else m.vector
             first.setdefault((topic, k), (v.x, v.y))
     got = np.array([first[(DISP, k)] + first[("/rotor/velocity", k)] for k in range(N + 1)])
-    ref = reference("pd")
+    ref = ref_future.result(timeout=120)
     err = np.abs(got - ref).max(axis=0) / np.abs(ref).max(axis=0)
     assert np.all(err <= 1e-12), err
     rho = np.hypot(got[:, 0], got[:, 1]) / p.amb.air_gap_m
