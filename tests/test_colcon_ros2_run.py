@@ -85,6 +85,8 @@ def test_install_layout_is_what_ros2_run_expects(install):
         assert len(site) == 1, f"{pkg}: installed Python package not found under {prefix / 'lib'}"
     # the command-line tool is installed too, next to the monitor node
     assert os.access(install / "rotor_monitor" / "lib" / "rotor_monitor" / "rotor-twin", os.X_OK)
+    # and the fault-injection relay next to the controller (docs/TOPICS.md)
+    assert os.access(install / "rotor_controller" / "lib" / "rotor_controller" / "fault_relay", os.X_OK)
 
 
 RESOLVE = r"""

@@ -17,7 +17,7 @@ import time
 import pytest
 from bag_fixtures import read_with_rosbags
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 from ros_harness import write_params
 from rotor_sim.presets import preset
 from rotor_sim.ros_convert import ns_from_stamp
@@ -49,18 +49,22 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     p = preset("pd").replace(rotor={"spin_speed_rad_s": 150.0})
     bag = ros.tmp / "bag"
     params = write_params(ros.tmp / "params.yaml", p, {
-        "rotor_sim": {"lockstep": True, "wait_subscribers": 2},
+        # 3 subscribers: the controller, the monitor and this test's recorder (so it misses no sample)
+        "rotor_sim": {"lockstep": True, "wait_subscribers": 3},
         "rotor_controller": {"stale_after_s": STALE_AFTER_S},
         "rotor_monitor": {"stale_after_s": STALE_AFTER_S, "record_dir": str(bag), "rerun": "off",
                           "window_rev": 32.0, "hop_rev": 8.0}})
     rec = ros.recorder({"/diagnostics": DiagnosticArray, "/amb/coil_currents": JointState,
-                        "/rotor/displacement": PointStamped, "/monitor/motion": DiagnosticArray})
+                        "/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped,
+                        "/monitor/motion": DiagnosticArray})
     ros.procs.node("controller", "controller", params)
     ros.procs.node("monitor", "monitor", params)
     # started before the simulator, for longer than stale_after_s: waiting, not stale
     assert rec.wait_for(lambda r: any(s.hardware_id == "rotor_monitor" for a in r.get("/diagnostics")
                                       for s in a.status), 30), ros.procs.log("monitor")
     time.sleep(3 * STALE_AFTER_S)
+    # the recorder has discovered the controller's answers before the first sample is answered
+    assert rec.wait_for(lambda r: r.node.count_publishers("/amb/coil_currents") >= 1, 20)
     ros.procs.node("sim", "sim", params)
     assert rec.wait_for(lambda r: len(answers(r.get("/amb/coil_currents"))) >= N_RUN, 40), ros.procs.log("sim")
     for hw in ("rotor_controller", "rotor_monitor"):

@@ -21,5 +21,6 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "controller_node = rotor_controller.controller_node:main",
+        "fault_relay = rotor_controller.fault_relay:main",
     ]},
 )

@@ -8,6 +8,7 @@ had arrived, their stopping is an ERROR (``rotor_monitor: input``), and their re
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 
@@ -21,6 +22,7 @@ from rotor_sim.ros_main import run_node
 from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
 from sensor_msgs.msg import JointState
 
+from .growth_watch import GrowthWatch
 from .live_classifier import ClassHistory, LiveClassifier, StampJoiner
 from .loop_summary import LoopSummary
 from .ros_tap import RERUN_MODES, Outputs
@@ -49,6 +51,13 @@ OPTIONS = (
     Option("classify", True, "", "classify the motion live on sliding windows (/monitor/motion, /monitor/poincare)"),
     Option("window_rev", 128.0, "rev", "classification window, shaft revolutions (docs/CLASSIFIER.md)", 32.0, 100000.0),
     Option("hop_rev", 32.0, "rev", "revolutions between two classifications", 1.0, 100000.0),
+    Option("growth_warn_rate", 1.002, "1/period", "WARN when the orbit's envelope grows by at least this factor per "
+           "control period, sustained over the window (a live estimate of the loop's spectral radius; "
+           "docs/TOPICS.md)", 1.0001, 2.0),
+    Option("growth_block_periods", 10, "1", "growth watch: control periods per block (each block keeps its peak "
+           "r/c0)", 1, 100000),
+    Option("growth_window_blocks", 10, "1", "growth watch: blocks in the window the growth rate is fitted over",
+           4, 10000),
     Option("nice", 0, "1", "raise this process's nice value at start: the monitor only observes the loop, so "
            "the simulator and the controller keep the CPU they need (rotor-twin run: 10)", 0, 19),
 )
@@ -62,6 +71,9 @@ class MonitorNode(Node):
         self.summary = LoopSummary(self.params.amb.air_gap_m)
         self.watch = StaleWatch(self.opt["stale_after_s"])
         self.clock = SampleClock()  # displacement stamps: an older one is a restarted simulator
+        self.period_ns = period_ns(self.params.controller.rate_hz)
+        self.growth = GrowthWatch(self.opt["growth_block_periods"], self.opt["growth_window_blocks"],
+                                  self.opt["growth_warn_rate"])
         self.last_report = time.monotonic()
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
@@ -85,6 +97,8 @@ class MonitorNode(Node):
         k = ns_from_stamp(msg.header.stamp)
         self.alive(k)
         self.summary.add(k * 1e-9, msg.point.x, msg.point.y)
+        if self.growth.add(k // self.period_ns, math.hypot(msg.point.x, msg.point.y) / self.params.amb.air_gap_m):
+            self.publish_growth(msg.header.stamp)
         self.outputs.displacement(msg)
         self.join("displacement", msg.header.stamp, (msg.point.x, msg.point.y))
 
@@ -118,10 +132,26 @@ class MonitorNode(Node):
                                        f"{k * 1e-9:.4f} s (a new simulator run): classifier window restarted")
 
     def restart_windows(self):
+        self.growth.reset()
         if self.opt["classify"]:
             self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
                                        self.params.numerics.poincare_phase_rad)
             self.joiner = StampJoiner()
+
+    def publish_growth(self, stamp):
+        """The growth watch changed state: WARN while the orbit grows exponentially, OK when it stops."""
+        g = self.growth
+        if g.state == "growing":
+            ttc = g.periods_to_stator()
+            level = "WARN"
+            text = (f"orbit growing: envelope x{g.rate:.4f} per period over the last "
+                    f"{g.block_periods * g.window_blocks} periods" +
+                    (f", the stator in about {ttc:.0f} periods at this rate" if ttc is not None else ""))
+            self.get_logger().warning(text)
+        else:
+            level, text = "OK", f"orbit no longer growing (x{g.rate_recent:.4f} per period)"
+            self.get_logger().info(text)
+        self.pub_diag.publish(diagnostic(stamp, "rotor_monitor: growth", "rotor_monitor", level, text, g.values()))
 
     def check_stale(self):
         if self.watch.check(time.monotonic()) == "stale":

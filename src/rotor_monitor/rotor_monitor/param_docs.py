@@ -22,6 +22,7 @@ COMMAND = ".venv/bin/python -m rotor_monitor.param_docs > docs/PARAMETERS.md"
 NODES = (
     ("rotor_sim", "sim_node", "rotor_sim", "rotor_sim.sim_node"),
     ("rotor_controller", "controller_node", "rotor_controller", "rotor_controller.controller_node"),
+    ("rotor_controller", "fault_relay", "fault_relay", "rotor_controller.fault_relay"),
     ("rotor_monitor", "monitor_node", "rotor_monitor", "rotor_monitor.monitor_node"),
 )
 

@@ -1,0 +1,101 @@
+"""``fault_relay``: fault injection between the controller and the simulator.
+
+It takes the controller's answers on /amb/coil_currents_raw and passes them on to
+/amb/coil_currents delayed by ``delay_periods`` control periods, counted in samples by their
+stamps, and drops each with probability ``drop_rate``.  The answer to sample k goes on stamped k,
+with the currents of the answer to sample k − delay_periods (the bias currents until there is
+one), so the loop still advances in lockstep.  The delay adds to the simulator's own
+(``controller.delay_periods``; in real time at least one period).  Start the controller with
+its output remapped::
+
+    python -m rotor_controller.controller_node --ros-args --params-file P.yaml \\
+        -r /amb/coil_currents:=/amb/coil_currents_raw
+    python -m rotor_controller.fault_relay --ros-args --params-file P.yaml \\
+        -p delay_periods:=3 -p drop_rate:=0.1 -p seed:=1
+
+Counts (received, forwarded, dropped) go on /diagnostics once a second.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rotor_sim.ros_convert import currents_from_msg, currents_msg, diagnostic, ns_from_stamp, period_ns
+from rotor_sim.ros_log import KindThrottle
+from rotor_sim.ros_main import run_node
+from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
+from sensor_msgs.msg import JointState
+
+from .answer_delay import MAX_DELAY, AnswerDelay
+from .pd_law import law_vector
+
+OPTIONS = (
+    Option("delay_periods", 0, "1", "extra delay of the answers in control periods (counted by stamps); adds to "
+           "the simulator's own delay", 0, MAX_DELAY),
+    Option("drop_rate", 0.0, "1", "probability that an answer is dropped", 0.0, 1.0),
+    Option("seed", 0, "1", "seed of the drop generator (the same seed drops the same answers)", 0, 2**31 - 1),
+    Option("qos_depth", 1000, "1", "history depth of both topics (reliable QoS)", 1, 100000),
+)
+
+
+class FaultRelay(Node):
+    def __init__(self):
+        super().__init__("fault_relay")
+        self.params = declare_twin_params(self)
+        self.opt = declare_options(self, OPTIONS)
+        self.period_ns = period_ns(self.params.controller.rate_hz)
+        # the bias the sampled PD's delay line holds before its first command (SampledPD)
+        self.core = AnswerDelay(self.opt["delay_periods"], self.opt["drop_rate"], self.opt["seed"],
+                                float(law_vector(self.params)[0]))
+        self.invalid = 0
+        self.warn = KindThrottle(self.get_logger())
+        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.create_publisher(JointState, "/amb/coil_currents", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.create_subscription(JointState, "/amb/coil_currents_raw", self.on_answer, qos)
+        on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
+        self.create_timer(1.0, self.publish_diagnostics)
+
+    def on_answer(self, msg: JointState):
+        try:
+            currents = currents_from_msg(msg)
+        except ValueError as exc:  # what the simulator would refuse: counted, not passed on
+            self.invalid += 1
+            self.warn.warn("invalid", f"dropped: {exc}")
+            return
+        out = self.core.relay(ns_from_stamp(msg.header.stamp) // self.period_ns, currents)
+        if out is not None:
+            self.pub.publish(currents_msg(msg.header.stamp, out))
+
+    def apply_changes(self, candidate, opts):
+        for key in ("seed", "qos_depth"):
+            if key in opts:
+                return f"{key}: cannot change while running"
+        if "delay_periods" in opts:
+            self.core.set_delay(opts["delay_periods"])
+        if "drop_rate" in opts:
+            self.core.set_drop_rate(opts["drop_rate"])
+        self.opt.update(opts)
+        self.get_logger().info(f"now delay {self.core.delay} periods, drop rate {self.core.drop_rate:g}")
+        return None
+
+    def publish_diagnostics(self):
+        c = self.core
+        faulty = c.delay > 0 or c.drop_rate > 0
+        text = (f"injecting: delay {c.delay} periods, drop rate {c.drop_rate:g}, {c.dropped} dropped"
+                if faulty else "transparent")
+        values = {**c.counts(), "invalid": self.invalid, "delay_periods": c.delay, "drop_rate": c.drop_rate,
+                  "seed": self.opt["seed"]}
+        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "fault_relay: delay and drops",
+                                         "fault_relay", "WARN" if faulty else "OK", text, values))
+
+
+def main(args=None):
+    return run_node(FaultRelay, "fault_relay", __doc__, OPTIONS, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
