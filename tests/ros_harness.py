@@ -24,7 +24,8 @@ _counter = itertools.count()
 
 def fresh_domain_id() -> int:
     """A ROS_DOMAIN_ID no other test of this session (or a parallel session) is using."""
-    return 1 + (os.getpid() * 7 + next(_counter)) % 200
+    # 1..101: higher ids can reach into Linux's ephemeral port range (ROS 2 domain-id guidance)
+    return 1 + (os.getpid() * 7 + next(_counter)) % 101
 
 
 def ros_env(domain_id: int) -> dict[str, str]:

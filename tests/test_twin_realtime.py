@@ -20,7 +20,7 @@ import pytest
 pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=2)]
 
 
-MISSED_MAX = 0.02  # 2 %: above this the delay is no longer ~1 period (the sampled-loop design point)
+LATE_MAX = 0.02  # 2 % of the ticks held an older answer: the delay is no longer the design point
 
 
 def run_twin(ros, preset: str, duration: float = 10.0) -> dict:
@@ -41,12 +41,16 @@ def test_pd_preset_real_time_never_touches_the_stator(ros):
     sim = s["simulator"]
     rate = sim["ticks_run"] / sim["wall_s"]
     assert abs(rate - 1000.0) / 1000.0 < 0.02, f"achieved tick rate {rate:.1f} Hz"
-    missed = sim["missed_periods"] / sim["ticks"]
-    if missed > MISSED_MAX:
-        # The loop's delay was not the one the preset is tuned for (1 period): what the rotor
-        # did then says nothing about the preset.  Reported, not asserted (docs/BENCHMARKS.md).
-        pytest.skip(f"real time not held on this machine: {100 * missed:.1f} % periods missed "
-                    f"(> {100 * MISSED_MAX:g} %), {sim['stale_answers']} stale answers")
+    late = sim["late_answers"] / sim["ticks"]
+    if late > LATE_MAX or sim["failsafe_engaged"]:
+        # The controller itself was starved (answers later than the simulator waits for, or the
+        # watchdog fired): the loop's delay was not the one the preset is tuned for, and what the
+        # rotor did then says nothing about the preset.  Reported, not asserted.  A late *tick*
+        # (the simulator's own wake-up) does not count: it never changes the physics
+        # (test_twin_realtime_exact.py).
+        pytest.skip(f"the controller was starved on this machine: {100 * late:.1f} % late answers "
+                    f"(> {100 * LATE_MAX:g} %), {sim['stale_answers']} stale answers, watchdog fired "
+                    f"{sim['failsafe_engaged']} times")
     assert sim["ticks"] == 10000
     assert sim["rho_max"] < 1.0 and sim["rub_periods"] == 0 and not sim["unbounded"]
     assert s["monitor"]["samples"] >= 10000 and s["monitor"]["rub"] is False

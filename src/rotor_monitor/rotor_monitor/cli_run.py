@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 from rotor_sim.linear_analysis import stability
-from rotor_sim.params import ParameterError, TwinParams, to_ros_yaml
+from rotor_sim.params import ROS_WILDCARD, ParameterError, TwinParams, to_ros_yaml
 
 from .cli_params import json_safe
 from .supervisor import NodeProcess, Supervisor, isolated_env, node_argv
@@ -75,6 +75,27 @@ def check_outputs_free(out: Path, record: bool, rerun: str) -> None:
         raise ParameterError(f"--out {out}: {out / RRD_FILE} exists; choose another --out")
 
 
+def config_node_options(config: str | Path | None) -> dict:
+    """The node sections of a ``--config`` parameters file (``rotor_sim: ros__parameters: ...``),
+    which set node options the way ``ros2 run ... --params-file`` would."""
+    if not config:
+        return {}
+    doc = yaml.safe_load(Path(config).read_text()) or {}
+    names = [n for n, _ in NODES]
+    out = {}
+    for key, section in doc.items():
+        if key == ROS_WILDCARD:
+            continue
+        if key not in names:
+            raise ParameterError(f"{config}: section {key!r}: expected /** (twin parameters) or a node name "
+                                 f"({', '.join(names)})")
+        params = (section or {}).get("ros__parameters") if isinstance(section, dict) else None
+        if not isinstance(params, dict):
+            raise ParameterError(f"{config}: section {key!r}: expected a 'ros__parameters' mapping")
+        out[key] = params
+    return out
+
+
 def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> Path:
     """One ROS 2 parameters file: the twin's set under ``/**`` and each node's options."""
     path = out / "params.yaml"
@@ -86,15 +107,18 @@ def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> P
 
 def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
         run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
-        timeout_s: float | None = None, record: bool = True, rerun: str = "save") -> int:
+        timeout_s: float | None = None, record: bool = True, rerun: str = "save",
+        config: str | Path | None = None) -> int:
     report = stability(p)
     if not report.stable and not allow_unstable:
         raise ParameterError("the linearised loop is unstable: " + "; ".join(report.reasons)
                              + " (use --allow-unstable to run anyway)")
     out = prepare_out_dir(out)
     check_outputs_free(out, record, rerun)
-    params_file = write_params_file(p, out, node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun),
-                                    source)
+    options = config_node_options(config)  # the command line's own options win over the file's
+    for name, opts in node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun).items():
+        options[name] = {**options.get(name, {}), **opts}
+    params_file = write_params_file(p, out, options, source)
     sup = Supervisor(isolated_env(domain_id))
     nodes = {name: NodeProcess(name, _niced(name, lockstep, record) + node_argv(module, [params_file]),
                                out / "logs" / f"{name}.log") for name, module in NODES}

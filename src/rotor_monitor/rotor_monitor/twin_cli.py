@@ -117,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
             label = Path(args.config).stem if args.config else (args.preset or "default")
             out = Path(args.out) if args.out else Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}"
             return cli_run.run(p, source, args.duration, args.lockstep, out, args.real_time_factor, args.run_up,
-                               args.allow_unstable, args.domain_id, record=not args.no_record, rerun=args.rerun)
+                               args.allow_unstable, args.domain_id, record=not args.no_record, rerun=args.rerun,
+                               config=args.config)
         if args.command == "bifurcation":
             return cli_bifurcation.run(p, source, args)
         if args.command == "orbit":

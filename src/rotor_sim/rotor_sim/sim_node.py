@@ -1,9 +1,10 @@
 """``sim_node``: integrates the rotor one control period per tick and publishes its state.
 
-Real time: a wall-clock timer paces the ticks (``real_time_factor``); each tick applies the
-newest currents received (zero-order hold), or the fail-safe once ``watchdog_periods``
-periods passed without any.  Lockstep: sample k is published and tick k runs when the
-controller's answer stamped k arrives, so a run is deterministic.
+Real time: a wall-clock timer paces the ticks (``real_time_factor``); tick k applies the
+answer to sample k − ``controller.delay_periods`` (zero-order hold), waiting a bounded time for
+it (:mod:`.realtime_ticks`), or the fail-safe once ``watchdog_periods`` periods passed without
+currents.  Lockstep: sample k is published and tick k runs when the controller's answer
+stamped k arrives, so a run is deterministic.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from .realtime_ticks import RealTimeTicks
 from .ros_convert import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
 from .ros_log import KindThrottle
 from .ros_main import run_node
@@ -40,8 +42,11 @@ OPTIONS = (
            "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES),
     Option("speed_ramp_rad_s2", 0.0, "rad/s^2", "rate at which spin-speed changes are approached (0 = at once)",
            0.0, 1e7),
-    Option("max_backlog_periods", 20, "1", "real time: a backlog longer than this is dropped (counted as "
-           "missed) instead of caught up in a burst", 1, 1000000),
+    Option("answer_wait_periods", 5.0, "1", "real time: how long a due tick waits for the answer it applies, "
+           "in periods after the later of its due time and the publication of the sample answered; then it "
+           "holds the newest answer (counted as a late answer). 0 = never wait", 0.0, 100.0),
+    Option("max_backlog_periods", 200, "1", "real time: a backlog longer than this is dropped (counted as "
+           "missed and skipped) instead of caught up at the pace of the loop", 1, 1000000),
     Option("run_up_s", 0.0, "s", "start at rest and run up to rotor.spin_speed_rad_s in this simulated time "
            "(0 = start at speed)", 0.0, 1e6),
     Option("unbounded_rho", 10.0, "1", "r/c0 beyond which the motion is declared unbounded and stopped", 1.0, 1e6),
@@ -70,7 +75,12 @@ class SimNode(Node):
         self.stats = SimStats(self.params.control_period_s)
         self.finished = Future()
         self.warn = KindThrottle(self.get_logger())
-        self.last_currents = self.engine.bias_currents.copy()
+        self.last_currents = self.engine.bias_currents.copy()  # applied last (the `hold` fail-safe)
+        self.ticks = RealTimeTicks(self.params.control_period_s, self.opt["real_time_factor"],
+                                   self.params.controller.delay_periods, self.opt["answer_wait_periods"],
+                                   self.engine.bias_currents)
+        self.unbounded_reported = False
+        self.failsafe_engaged = 0  # times the watchdog fired
         self.since_current = 0
         self.failsafe_on = False
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
@@ -83,7 +93,6 @@ class SimNode(Node):
         self.create_subscription(JointState, "/amb/coil_currents", self.on_currents, qos)
         on_set_validator(self, OPTIONS, lambda: self.params, LIVE, self.apply_changes)
         self.create_timer(1.0, self.publish_diagnostics)
-        self.wall0 = None  # real time: wall clock of tick 0, set by the first answer
         self.started = False  # sample 0 sent (once the peers are there)
         self.create_timer(0.02, self.resend)
         if not self.opt["lockstep"]:
@@ -94,7 +103,9 @@ class SimNode(Node):
         """Publish sample k: the state at t_k, with /clock."""
         e, k = self.engine, self.engine.k
         stamp = stamp_from_ns(k * self.period_ns)
-        self.stats.sent(k, time.perf_counter())
+        now = time.perf_counter()
+        self.stats.sent(k, now)
+        self.ticks.sent(k, now)
         fx, fy = e.contact()
         msgs = state_msgs(stamp, *e.state, e.shaft.phase, e.shaft.omega, fx, fy)
         for pub, topic in ((self.pub_clock, "/clock"), (self.pub_disp, "/rotor/displacement"),
@@ -111,7 +122,8 @@ class SimNode(Node):
             level = "ERROR"
             msg = f"watchdog: no coil currents for {self.since_current} periods, failsafe {self.opt['failsafe']}"
         values = {"sim_time_s": e.k * self.params.control_period_s, "rho": e.rho, "rho_max": e.rho_max,
-                  "failsafe": self.failsafe_on, **self.stats.summary()}
+                  "failsafe": self.failsafe_on, "failsafe_engaged": self.failsafe_engaged,
+                  "late_answers": self.ticks.late_answers, **self.stats.summary()}
         self.pub_diag.publish(diagnostic(stamp_from_ns(e.k * self.period_ns), "rotor_sim: simulator", "rotor_sim",
                                          level, msg, values))
 
@@ -126,11 +138,10 @@ class SimNode(Node):
             return
         k_ans = ns_from_stamp(msg.header.stamp) // self.period_ns
         self.stats.answered(k_ans, time.perf_counter())
-        if not self.opt["lockstep"] and self.wall0 is not None and \
-                self.engine.k - k_ans > self.opt["max_answer_age_periods"]:
+        realtime = not self.opt["lockstep"]
+        if realtime and self.ticks.wall0 is not None and self.engine.k - k_ans > self.opt["max_answer_age_periods"]:
             self.stats.stale += 1
             return
-        self.last_currents = currents
         self.since_current = 0
         if self.failsafe_on:
             self.failsafe_on = False
@@ -138,41 +149,55 @@ class SimNode(Node):
             self.publish_diagnostics()
         if self.finished.done():
             return
-        if self.opt["lockstep"] and k_ans == self.engine.k:
-            self.engine.tick_lockstep(currents)
-            self.after_tick()
-        elif self.wall0 is None and not self.opt["lockstep"]:
-            self.wall0 = time.perf_counter()  # the loop is closed: start the real-time clock
+        if not realtime:
+            if k_ans == self.engine.k:
+                self.engine.tick_lockstep(currents)
+                self.after_tick()
+            return
+        self.ticks.book.put(k_ans, currents)
+        if self.ticks.wall0 is None:
+            self.ticks.wall0 = time.perf_counter()  # the loop is closed: start the real-time clock
+        else:
+            self.run_due_ticks()  # a tick may be waiting for this answer
 
     def on_timer(self):
-        """Real time: run every tick that is due by the wall clock (catching up if late)."""
-        if self.wall0 is None:
-            return
+        if self.ticks.wall0 is not None:
+            self.run_due_ticks()
+
+    def run_due_ticks(self):
+        """Real time: run every tick that is due by the wall clock and has its answer (or has
+        waited long enough for it), catching up a backlog at the pace of the loop."""
         now = time.perf_counter()
-        due = int((now - self.wall0) * self.opt["real_time_factor"] / self.params.control_period_s)
+        due = self.ticks.due(now)
         behind = due - self.engine.k
         if behind > self.opt["max_backlog_periods"]:
             # too late to catch up: drop the backlog (counted as missed) and re-anchor the clock
             self.stats.overrun(behind - 1)
-            self.wall0 += (behind - 1) * self.params.control_period_s / self.opt["real_time_factor"]
+            self.ticks.drop_backlog(self.engine.k, behind)
             due = self.engine.k + 1
         while self.engine.k < due and not self.finished.done() and not self.engine.unbounded:
-            self.stats.tick_at(now, due - self.engine.k)
-            self.since_current += 1
-            if self.since_current > self.opt["watchdog_periods"] and not self.failsafe_on:
+            if self.since_current >= self.opt["watchdog_periods"] and not self.failsafe_on:
                 self.failsafe_on = True
-                self.get_logger().error(f"watchdog: no coil currents for {self.since_current - 1} periods; "
+                self.failsafe_engaged += 1
+                self.get_logger().error(f"watchdog: no coil currents for {self.since_current} periods; "
                                         f"applying failsafe {self.opt['failsafe']}")
                 self.publish_diagnostics()
-            cur = (self.engine.failsafe_currents(self.opt["failsafe"], self.last_currents)
-                   if self.failsafe_on else self.last_currents)
+            if self.failsafe_on:
+                cur = self.engine.failsafe_currents(self.opt["failsafe"], self.last_currents)
+            else:
+                cur = self.ticks.currents_for(self.engine.k, now, may_wait=True)
+                if cur is None:
+                    return  # waiting for the answer: the next answer or timer call runs it
+                self.last_currents = cur
+            self.stats.tick_at(now, due - self.engine.k)
+            self.since_current += 1
             self.engine.tick(cur)
             self.after_tick()
 
     def after_tick(self):
         e = self.engine
-        if e.unbounded and not self.stats.unbounded_reported:
-            self.stats.unbounded_reported = True
+        if e.unbounded and not self.unbounded_reported:
+            self.unbounded_reported = True
             self.get_logger().error(f"motion unbounded at t = {e.k * self.params.control_period_s:.4f} s; "
                                     "integration stopped")
             self.publish_diagnostics()
@@ -192,13 +217,13 @@ class SimNode(Node):
                     and self.count_publishers("/amb/coil_currents") >= 1):
                 self.started = True
                 self.publish_sample()
-        elif (self.opt["lockstep"] or self.wall0 is None) and not self.engine.unbounded and \
+        elif (self.opt["lockstep"] or self.ticks.wall0 is None) and not self.engine.unbounded and \
                 self.stats.overdue(self.engine.k, time.perf_counter(), self.opt["lockstep_resend_s"]):
             self.publish_sample()
 
     def apply_changes(self, candidate, opts):
         for key in ("lockstep", "qos_depth", "stats_file", "real_time_factor", "lockstep_resend_s",
-                    "wait_subscribers", "unbounded_rho"):
+                    "answer_wait_periods", "wait_subscribers", "unbounded_rho"):
             if key in opts:
                 return f"{key}: cannot change while running"
         try:
@@ -222,7 +247,9 @@ class SimNode(Node):
         path = self.opt["stats_file"]
         if path:
             doc = {"ticks": self.engine.k, "rho_max": self.engine.rho_max, "unbounded": self.engine.unbounded,
-                   "rub_periods": self.engine.rub_periods, **self.stats.summary(with_samples=True)}
+                   "rub_periods": self.engine.rub_periods, "late_answers": self.ticks.late_answers,
+                   "failsafe_engaged": self.failsafe_engaged, "superseded_answers": self.ticks.superseded,
+                   "late_ticks": self.ticks.late_ticks, **self.stats.summary(with_samples=True)}
             with open(path, "w") as fh:
                 json.dump(doc, fh)
 

@@ -19,6 +19,7 @@ class SimStats:
         self.period_s = period_s
         self._sent = np.full(RING, np.nan)
         self._sent_k = np.full(RING, -1, dtype=np.int64)
+        self._published = np.full(RING, np.nan)  # last publication (first or resend) of each sample
         self.latencies: list[float] = []
         self.lateness: list[float] = []
         self.missed = 0
@@ -26,14 +27,15 @@ class SimStats:
         self.dropped = 0
         self.stale = 0
         self.answers = 0
-        self.unbounded_reported = False
         self._t0 = None
         self._first_answer = self._last_answer = None
 
     def sent(self, k: int, now: float) -> None:
+        """Sample k was published at ``now`` (a resend keeps the first time for the latency)."""
         i = k % RING
         if self._sent_k[i] != k:
             self._sent[i], self._sent_k[i] = now, k
+        self._published[i] = now
 
     def answered(self, k: int, now: float) -> None:
         i = k % RING
@@ -47,7 +49,7 @@ class SimStats:
 
     def overdue(self, k: int, now: float, timeout: float) -> bool:
         i = k % RING
-        return self._sent_k[i] == k and np.isfinite(self._sent[i]) and now - self._sent[i] > timeout
+        return self._sent_k[i] == k and np.isfinite(self._sent[i]) and now - self._published[i] > timeout
 
     def tick_at(self, now: float, backlog: int) -> None:
         """A real-time tick runs at ``now`` with ``backlog`` ticks due (1 = on time)."""
