@@ -29,8 +29,9 @@ OPTIONS = (
     Option("velocity_source", "measured", "", "measured: /rotor/velocity; filtered_derivative: differentiate "
            "/rotor/displacement through a first-order filter", choices=("measured", "filtered_derivative")),
     Option("derivative_cutoff_hz", 200.0, "Hz", "cut-off of the derivative filter", 0.1, 1e6),
-    Option("qos_depth", 1, "1", "history depth of the input topics (reliable QoS); 1 = after a stall, answer "
-           "only the newest sample instead of a backlog of stale ones", 1, 100000),
+    Option("qos_depth", 10, "1", "history depth of the input topics (reliable QoS): samples queued while an "
+           "answer is computed are answered in turn (the simulator applies each by its stamp and ignores "
+           "stale ones); 1 = answer only the newest sample", 1, 100000),
     Option("stale_after_s", 0.5, "s", "report ERROR on /diagnostics when no displacement or velocity sample "
            "arrived for this long (wall time; only once a first sample came: before that it is waiting)",
            0.05, 3600.0),
