@@ -2,7 +2,8 @@
 holds every topic with its type, the samples 0..N the simulator published exactly once each, with
 the values the nodes published (the offline sampled-data reference, as in test_twin_lockstep,
 and the PD law of each sample bit for bit); the .rrd passes ``rerun rrd verify`` with one row per
-sample; a replay of the bag into a fresh monitor reproduces the recorded counts.
+sample; a replay of the bag into a fresh monitor reproduces the recorded counts and the live
+classification, window for window.
 
 Two things of DDS shape the run.  Reliable topics deliver in order: a sample lost on the way
 (the monitor's receive queue overflowing while the 2 shared cores are busy) holds back every
@@ -42,6 +43,8 @@ from rotor_sim.ros_convert import POLE_NAMES, ns_from_stamp
 
 pytestmark = pytest.mark.ros
 N = 2000
+#: short classification windows, so that the 2 s run gets a dozen verdicts to compare after a replay
+CLASSIFY = {"window_rev": 32.0, "hop_rev": 8.0}
 #: the simulator's periodic topics
 SIM_TOPICS = frozenset({"/rotor/displacement", "/rotor/velocity", "/clock", "/rotor/shaft", "/rotor/contact"})
 CURRENTS = "/amb/coil_currents"
@@ -103,7 +106,7 @@ def run(tmp_path_factory):
             "rotor_sim": {"lockstep": True, "duration_s": 20 * N * p.control_period_s, "wait_subscribers": 2,
                           "qos_depth": 4 * N},
             "rotor_monitor": {"record_dir": str(tmp / "bag"), "rerun": "save", "rerun_file": str(tmp / "twin.rrd"),
-                              "summary_file": str(tmp / "monitor.json"), "qos_depth": 4 * N}})
+                              "summary_file": str(tmp / "monitor.json"), "qos_depth": 4 * N, **CLASSIFY}})
         rec = Recorder(domain, {})  # for its view of the graph only
         procs.node("monitor", "monitor", params)
         start_niced(procs, "controller", "controller", params)
@@ -234,7 +237,7 @@ def test_replay_into_a_fresh_monitor_reproduces_the_counts(run, tmp_path):
     try:
         params = write_params(tmp_path / "params.yaml", run.p, {
             "rotor_monitor": {"record_dir": str(tmp_path / "replayed"), "rerun": "off", "qos_depth": 4 * N,
-                              "summary_file": str(tmp_path / "monitor.json")}})
+                              "summary_file": str(tmp_path / "monitor.json"), **CLASSIFY}})
         procs.node("monitor", "monitor", params)
         res = subprocess.run([sys.executable, "-m", "rotor_monitor.twin_cli", "replay", str(run.bag), "--rate", "1",
                               "--wait", "60", "--domain-id", str(domain)], env=env, capture_output=True, text=True,
@@ -251,6 +254,11 @@ def test_replay_into_a_fresh_monitor_reproduces_the_counts(run, tmp_path):
     for topic in [*SIM_TOPICS, CURRENTS]:
         assert replayed[topic] == original[topic], topic
     assert replayed["/diagnostics"] >= original["/diagnostics"]  # the bag's and the new monitor's own
-    summary = json.loads((tmp_path / "monitor.json").read_text())["recording"]
+    fresh = json.loads((tmp_path / "monitor.json").read_text())
+    summary = fresh["recording"]
     assert summary["missing"] == run.summary["recording"]["missing"]  # the same holes (/amb/coil_currents), no more
+    # the same classification as the live run: every window's verdict, its changes and its confidence
+    live, replayed_cls = run.summary["classification"], fresh["classification"]
+    assert sum(live["window_counts"].values()) >= 8, live  # not vacuous: a dozen windows in 2 s at 410 rad/s
+    assert replayed_cls == live
     assert f"{original['/rotor/displacement']}" in res.stdout  # the replay's own count per topic
