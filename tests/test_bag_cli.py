@@ -15,7 +15,7 @@ from rotor_sim.params import ParameterError
 from rotor_monitor import cli_run, twin_cli
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_bag_writer import write_bag  # noqa: E402
+from test_bag_writer import T, write_bag  # noqa: E402
 
 
 def test_run_refuses_an_existing_bag_before_starting(tmp_path, capsys):
@@ -128,3 +128,32 @@ def test_replay_selected_topics_with_a_made_up_clock(ros):
     assert out["published"] == {"/rotor/displacement": 30}
     assert rec.wait_for(lambda r: len(r.get("/clock")) == 30 and len(r.get("/rotor/displacement")) == 30, 10)
     assert [c.clock.sec * 10**9 + c.clock.nanosec for c in rec.get("/clock")] == [k * T for k in range(30)]
+
+
+@pytest.mark.ros
+def test_replay_loop_starts_the_bag_over_until_interrupted(ros):
+    """--loop: pass after pass, each with the bag's own stamps from sample 0 (the simulation time
+    starts over, as `ros2 bag play --loop` does); SIGINT ends it cleanly with the passes counted."""
+    import signal
+    import subprocess
+
+    from geometry_msgs.msg import PointStamped
+    from rotor_sim.ros_convert import ns_from_stamp
+
+    write_bag(ros.tmp / "bag", 40)  # 40 samples, 2 ms apart in log time: 80 ms a pass
+    rec = ros.recorder({"/rotor/displacement": PointStamped})
+    proc = subprocess.Popen([sys.executable, "-m", "rotor_monitor.twin_cli", "replay", str(ros.tmp / "bag"), "--loop",
+                             "--topics", "/rotor/displacement", "--wait", "30", "--domain-id", str(ros.domain_id)],
+                            env=ros.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert rec.wait_for(lambda r: len(r.get("/rotor/displacement")) >= 3 * 40, 60)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    passes = int(out.split(" pass")[0].rsplit(", ", 1)[1])
+    assert passes >= 3, out
+    k = [ns_from_stamp(m.header.stamp) // T for m in rec.get("/rotor/displacement")]
+    assert k[:120] == [*range(40)] * 3  # every pass is the whole bag, in order, from sample 0
