@@ -5,6 +5,7 @@ expected entities with one row per sample, rub events are logged on their transi
 from __future__ import annotations
 
 import math
+import os
 import socket
 
 import pytest
@@ -93,3 +94,38 @@ def test_serve_binds_to_loopback_only():
     finally:
         s.close()
     assert s.server.poll() is not None and not _listening(port)  # the server it started is gone
+
+
+def test_connect_streams_to_a_receiver_row_for_row(tmp_path):
+    """``connect``: the stream reaches a gRPC receiver (here the rerun CLI saving what it gets, a
+    stand-in for a viewer: no display on CI) with every row of the synthetic run."""
+    import signal
+    import subprocess
+    import time
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    got = tmp_path / "received.rrd"
+    env = {**os.environ, "RERUN_ANALYTICS": "0", "TELEMETRY_ENABLED": "false"}
+    receiver = subprocess.Popen([rrd_tools.RERUN, "--save", str(got), "--port", str(port)], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not _listening(port) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        s = rerun_stream.open_stream("connect", C0, url=f"rerun+http://127.0.0.1:{port}/proxy")
+        n = 500
+        synthetic(s, n)
+        s.close()  # flushes and disconnects
+        time.sleep(1.0)
+    finally:
+        receiver.send_signal(signal.SIGINT)
+        try:
+            receiver.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            receiver.kill()
+    rows = rrd_tools.rows(got)
+    for key in PER_SAMPLE:
+        assert rows[key] == n, (key, rows)
+    assert rows[("/orbit/stator", "LineStrips2D:strips")] == 1
