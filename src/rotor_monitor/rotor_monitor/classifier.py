@@ -44,28 +44,64 @@ DOMINANT_SHARE = 0.1
 POINTS_IN_EVIDENCE = 64
 
 # -- periodicity ----------------------------------------------------------------------------
-#: Longest period looked for, revolutions (the periods the paper reports go up to 10).
+#: Longest period looked for in general, revolutions (the periods the paper reports go up to 10).
 PERIOD_MAX = 12
-#: A period-n return distance (90th percentile of |P(j+n) − P(j)|) must be below 5 % of the
-#: orbit's rms radius.  1 % noise gives ≈ 0.02, interpolation at 15 samples per revolution
-#: < 0.01; quasi-periodic sections give >= 0.1 except near a resonance p/n, which the long
-#: lag then rejects.
-PERIOD_TOL = 0.05
-#: Cluster radius for the cluster count (evidence), in orbit rms radii: twice the period
-#: tolerance, so the noisy repeats of one periodic point fall into one cluster.
-CLUSTER_RADIUS = 0.1
+#: Longest period looked for when the return tolerance is at most LONG_PERIOD_TOL (clean data,
+#: e.g. the twin's own output, where rub windows hold orbits of period 13–59).  The chance that
+#: a torus section returns within the tolerance by accident at some lag n <= N grows like
+#: N × tolerance; at 1 % noise (tolerance ≈ 0.04) N = 12 is the limit, at 1e-2 N = 64 still
+#: leaves the long lag (>= 2 n for n > 12, :func:`poincare.find_period`) to reject the rest.
+PERIOD_MAX_LONG = 64
+LONG_PERIOD_TOL = 1e-2
+#: The return tolerance is adapted to each window (:func:`return_tolerance`): a period-n
+#: return distance (90th percentile of |P(j+n) − P(j)|, in orbit rms radii) must be below
+#: NOISE_MARGIN × RAYLEIGH_Q90 × e, where e is the estimated error of one section point: the
+#: white noise per sample (the spectrum's median bin) and the interpolation error bound of the
+#: lines, added in quadrature.  Two points with independent errors of rms e differ by a
+#: Rayleigh-distributed distance whose 90th percentile is √(2 ln 10) e = 2.15 e.  The margin 2
+#: puts the tolerance at twice the expected statistic (the 90th percentile of >= 32 pairs
+#: scatters by ~15 %): 1 % noise gives ≈ 0.043.
+RAYLEIGH_Q90 = float(np.sqrt(2 * np.log(10)))
+NOISE_MARGIN = 2.0
+#: Floor of the tolerance: 1e-4 of the orbit radius, for noise-free data.  The twin's settled
+#: periodic orbits repeat to 1e-12 of their radius in its dense output (section-locked
+#: samples), and the structure to be resolved there (light-rub chaos, period-n rub orbits, a
+#: torus just born from a period-1 orbit) starts at a few 1e-4; 8 decades above round-off
+#: leave room for orbits still settling at a Floquet multiplier close to 1.
+TOL_MIN = 1e-4
+#: Ceiling of the tolerance: 0.1 of the orbit radius, the closest a quasi-periodic section of
+#: the synthetic set comes to a period-n return away from a resonance.  Noise above ≈ 2.3 %
+#: of the orbit radius hits it, and periodic windows start to fail (docs/CLASSIFIER.md §7).
+TOL_MAX = 0.1
+#: Cluster radius for the cluster count (evidence), in units of the return tolerance: twice
+#: it, so the noisy repeats of one periodic point fall into one cluster.
+CLUSTER_FACTOR = 2.0
 
 # -- quasi-periodic versus chaotic ------------------------------------------------------------
 #: 0-1 test: K above 0.5 means diffusive translation variables, i.e. chaos (K -> 1 for chaos,
 #: -> 0 for regular motion; 0.5 is the midpoint, and the measured groups are far from it).
 K_CHAOTIC = 0.5
-#: A chaotic window must also have broadband power: at least 5e-4 of the power outside the
-#: lines, 5x the share of 1 % white measurement noise (1e-4).  This keeps noise-pushed K
-#: values on a line spectrum from being called chaos.
-BROADBAND_MIN_CHAOS = 5e-4
-#: A continuous spectrum holding 5 % of the power is chaos even if K is low: no periodic or
-#: quasi-periodic orbit has it (their broadband share is leakage + noise, < 1e-3 at 3 % noise).
-BROADBAND_CHAOTIC = 0.05
+#: A chaotic window must also have broadband power: at least NOISE_BROADBAND_FACTOR = 5x the
+#: share of the measured white-noise floor (the spectrum's median bin), so that a noise-pushed K
+#: on a line spectrum cannot make chaos (at 1 % noise: 5e-4) ...
+NOISE_BROADBAND_FACTOR = 5.0
+#: ... and at least BROADBAND_MIN_CHAOS in any case, for noise-free data: on the twin's own
+#: output (bench/classifier_agreement.py, docs/CLASSIFIER.md §6) every torus window with
+#: K >= 0.5 has B < 1e-5, and the light-rub chaos has B >= 1.1e-5 (a thin margin; below it
+#: such chaos is reported quasi-periodic).
+BROADBAND_MIN_CHAOS = 1e-5
+#: A continuous spectrum holding 1e-3 of the power, and at least BROADBAND_NOISE_RATIO = 10x
+#: the white-noise floor's share, is chaos even if K is low.  A line spectrum plus white noise
+#: has B <= the noise share (the noise outside the lines), so the ratio cannot be reached by
+#: noise; the twin's tori measure B <= 3e-4 at a ratio <= 6, its large-amplitude chaos (the
+#: up-sweep at σ = 0.9–1.1, whose section rotates like a torus and gives K ≈ 0.1) B >= 1.5e-3
+#: at a ratio >= 20.
+BROADBAND_CHAOTIC = 1e-3
+BROADBAND_NOISE_RATIO = 10.0
+#: ... and a continuous spectrum holding 5 % of the power is chaos whatever the floor: a
+#: chaotic continuum that reaches the median bin (Duffing, Lorenz: B ≈ 0.1–0.3) raises the
+#: measured floor with it, while white noise would need 22 % of the orbit radius to reach it.
+BROADBAND_CHAOTIC_ANY = 0.05
 
 # -- transient and unbounded ---------------------------------------------------------------
 #: Segments per window for the envelope (rms radius about each segment's own mean).
@@ -103,6 +139,8 @@ class Evidence:
     return_distance: float
     long_return_distance: float | None
     return_distances: list[float]
+    return_tolerance: float
+    point_error: float
     zero_one_K: float | None
     broadband: float
     spectrum: SpectrumResult
@@ -248,26 +286,29 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     rho_max = None if rho is None else float(rho.max())
     env = envelope(series)
     tau = kendall_tau(env)
-    per = poincare.find_period(P, scale, PERIOD_MAX, PERIOD_TOL)
+    err, tol = return_tolerance(spec, scale, section.interpolation_weight(in_win))
+    n_max = PERIOD_MAX_LONG if tol <= LONG_PERIOD_TOL else PERIOD_MAX
+    per = poincare.find_period(P, scale, n_max, tol)
     settles = None
     if per.period is None and len(P) >= 2 * MIN_WINDOW_REV:
         # settling: the second half is periodic while the first half clearly is not (a
         # near-resonant quasi-periodic section is equally close to periodic in both halves)
         first, second = P[:len(P) // 2], P[len(P) // 2:]
-        n_half = poincare.find_period(second, scale, PERIOD_MAX, PERIOD_TOL).period
+        n_half = poincare.find_period(second, scale, n_max, tol).period
         if n_half is not None:
             lag = n_half * max(1, (len(first) // 2) // n_half)
             d_first = max(poincare.return_distance(first, n_half), poincare.return_distance(first, lag))
-            if d_first >= SETTLE_FACTOR * PERIOD_TOL * scale:
+            if d_first >= SETTLE_FACTOR * tol * scale:
                 settles = n_half
     K = zero_one_test(P).K if len(P) else float("nan")
-    clusters = poincare.cluster_count(P, CLUSTER_RADIUS * scale) if scale > 0 else min(1, len(P))
+    clusters = poincare.cluster_count(P, CLUSTER_FACTOR * tol * scale) if scale > 0 else min(1, len(P))
     keep = P[-POINTS_IN_EVIDENCE:]
     ev = Evidence(
         n_revolutions=float(n_rev), section_kind=section.kind, n_section_points=int(len(P)),
         section_points=[[float(p.real), float(p.imag)] for p in keep], cluster_count=int(clusters),
         return_distance=per.distance, long_return_distance=per.long_distance if per.period else None,
-        return_distances=per.distances, zero_one_K=None if np.isnan(K) else float(K),
+        return_distances=per.distances, return_tolerance=tol, point_error=err,
+        zero_one_K=None if np.isnan(K) else float(K),
         broadband=spec.broadband, spectrum=spec, scale_m=scale, envelope_m=[float(e) for e in env],
         envelope_trend=tau, rub_fraction=rub, rho_max=rho_max, settles_to_period=settles,
         section_period=per.period)
@@ -275,6 +316,17 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     if cls == "periodic" and not series.forced:
         period = _orbit_period_in_dominant(Pt, period, spec.dominant_hz)
     return WindowResult(t0, t1, cls, period, conf, reason, ev)
+
+
+def return_tolerance(spec: SpectrumResult, scale: float, weight: float = 1.0) -> tuple[float, float]:
+    """(e, tolerance): the estimated error of one section point and the period-return
+    tolerance of a window, both in orbit rms radii (the rule at :data:`NOISE_MARGIN`).
+    ``weight``: the section points' interpolation error relative to the midpoint bound
+    (:meth:`poincare.Section.interpolation_weight`; 0 when every point falls on a sample)."""
+    if not scale > 0:
+        return 0.0, TOL_MIN
+    e = float(np.hypot(spec.noise_rms / scale, weight * spec.interpolation_error))
+    return e, float(min(TOL_MAX, max(TOL_MIN, NOISE_MARGIN * RAYLEIGH_Q90 * e)))
 
 
 def _growth(env: np.ndarray) -> tuple[float, str] | None:
@@ -288,6 +340,19 @@ def _growth(env: np.ndarray) -> tuple[float, str] | None:
         conf = 0.5 + 0.5 * _clip01(np.log(growth / GROWTH_UNBOUNDED) / np.log(GROWTH_UNBOUNDED))
         return conf, f"envelope grew {growth:.3g}x without slowing down"
     return None
+
+
+def broadband_min(ev: Evidence) -> float:
+    """Broadband share a chaotic window needs besides K: 5x the noise floor's share, at least
+    :data:`BROADBAND_MIN_CHAOS`."""
+    return max(BROADBAND_MIN_CHAOS, min(BROADBAND_CHAOTIC_ANY, NOISE_BROADBAND_FACTOR * ev.spectrum.noise_share))
+
+
+def _continuous(ev: Evidence) -> bool:
+    """Whether the broadband share alone makes a non-periodic window chaotic."""
+    B = ev.broadband
+    return B >= BROADBAND_CHAOTIC_ANY or (B >= BROADBAND_CHAOTIC
+                                          and B >= BROADBAND_NOISE_RATIO * ev.spectrum.noise_share)
 
 
 def decide(ev: Evidence, period: int | None) -> tuple[str, int | None, float, str]:
@@ -315,26 +380,30 @@ def decide(ev: Evidence, period: int | None) -> tuple[str, int | None, float, st
         return "transient", None, 0.75, (f"not periodic over the window, but its second half is "
                                          f"period-{ev.settles_to_period}: settling")
     # 4. periodic
+    tol = ev.return_tolerance
     if period is not None:
         d = max(ev.return_distance, ev.long_return_distance or 0.0)
-        conf = 0.5 + 0.5 * _clip01(1 - d / PERIOD_TOL)
+        conf = 0.5 + 0.5 * _clip01(1 - d / tol)
         return "periodic", period, conf, (f"section returns after {period} points within {d:.3g} "
-                                          f"(tol {PERIOD_TOL:g}) of the orbit rms radius")
+                                          f"(tol {tol:.3g}) of the orbit rms radius")
     # 5. quasi-periodic or chaotic (bounded, stationary, not periodic)
     K = ev.zero_one_K
     B = ev.broadband
-    m_p = _clip01(ev.return_distance / PERIOD_TOL - 1)  # how clearly not periodic
+    b_min = broadband_min(ev)
+    m_p = _clip01(ev.return_distance / tol - 1)  # how clearly not periodic
     if K is None:  # too few section points for the 0-1 test: the spectrum alone decides
-        if B >= BROADBAND_CHAOTIC:
-            return "chaotic", None, 0.5 * (0.5 + 0.5 * m_p), f"broadband {B:.3g} >= {BROADBAND_CHAOTIC:g} (no 0-1 test)"
+        if _continuous(ev):
+            return "chaotic", None, 0.5 * (0.5 + 0.5 * m_p), f"continuous spectrum, broadband {B:.3g} (no 0-1 test)"
         return "quasi-periodic", None, 0.5 * (0.5 + 0.5 * m_p), f"not periodic, broadband {B:.3g} (no 0-1 test)"
-    if (K >= K_CHAOTIC and B >= BROADBAND_MIN_CHAOS) or B >= BROADBAND_CHAOTIC:
+    continuous = _continuous(ev)
+    if (K >= K_CHAOTIC and B >= b_min) or continuous:
         m_k = _clip01((K - K_CHAOTIC) / (1 - K_CHAOTIC))
-        m_b = _clip01(np.log10(max(B, 1e-300) / BROADBAND_MIN_CHAOS) / 2)
-        m = max(m_k, m_b) if B >= BROADBAND_CHAOTIC else min(m_k, m_b)
-        return "chaotic", None, 0.5 + 0.5 * min(m, m_p), f"0-1 test K = {K:.2f}, broadband {B:.3g}"
+        m_b = _clip01(np.log10(max(B, 1e-300) / b_min) / 2)
+        m = max(m_k, m_b) if continuous else min(m_k, m_b)
+        return "chaotic", None, 0.5 + 0.5 * min(m, m_p), (f"0-1 test K = {K:.2f}, broadband {B:.3g} "
+                                                          f"(min {b_min:.2g})")
     m_k = _clip01((K_CHAOTIC - K) / K_CHAOTIC)
-    m_b = _clip01(np.log10(BROADBAND_MIN_CHAOS / max(B, 1e-300)) / 2)
+    m_b = _clip01(np.log10(b_min / max(B, 1e-300)) / 2)
     return "quasi-periodic", None, 0.5 + 0.5 * min(m_p, max(m_k, m_b)), (
         f"not periodic; 0-1 test K = {K:.2f}, broadband {B:.3g}, {len(ev.spectrum.bases_hz)} base "
         f"frequenc{'y' if len(ev.spectrum.bases_hz) == 1 else 'ies'}")
@@ -386,8 +455,8 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
     of transient windows, the most frequent class of the remaining windows (a tie goes to the
     class seen last); "transient" if nothing remains.  The period is the most frequent period
     of the periodic windows (a tie goes to the latest); a periodic verdict whose latest run of
-    windows drifts over its whole span (:func:`_series_drift` > PERIOD_TOL) becomes
-    "quasi-periodic".
+    windows drifts over its whole span (:func:`_series_drift` > their median return
+    tolerance) becomes "quasi-periodic".
     """
     if not window_rev >= MIN_WINDOW_REV:
         raise SeriesError(f"window: {window_rev!r} revolutions; at least {MIN_WINDOW_REV} are needed")
@@ -439,10 +508,11 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
             elif run:
                 break
         drift = _series_drift(section, run[::-1])
-        if drift is not None and drift > PERIOD_TOL:
-            return Verdict("quasi-periodic", None, 0.5 + 0.5 * _clip01(drift / PERIOD_TOL - 1),
+        tol = float(np.median([w.evidence.return_tolerance for w in run]))
+        if drift is not None and drift > tol:
+            return Verdict("quasi-periodic", None, 0.5 + 0.5 * _clip01(drift / tol - 1),
                            f"{len(agree)} of {len(rest)} windows are period-{period}, but over the series the "
-                           f"section drifts {drift:.3g} (> {PERIOD_TOL:g}) of the orbit radius: a rotation "
+                           f"section drifts {drift:.3g} (> {tol:.3g}) of the orbit radius: a rotation "
                            f"number near a ratio p/{period}", skipped_transient=skip, **common)
     return Verdict(cls, period, conf, reason, skipped_transient=skip, **common)
 

@@ -64,11 +64,22 @@ class Section:
     t : (m,) s, time of each point
     z : (m,) complex, the points (m, or m and m/s scaled to m; see the module notes)
     kind : "stroboscopic" or "crossing"
+    weight : (m,) the interpolation error of each point relative to the midpoint bound,
+        16 u²(1 − u)² at its position u in [0, 1] between two samples (the cubic Hermite
+        error term is f⁗ h⁴ u²(1 − u)²/24): 0 for a point on a sample, 1 midway; None: 1
     """
 
     t: np.ndarray
     z: np.ndarray
     kind: str
+    weight: np.ndarray | None = None
+
+    def interpolation_weight(self, mask=None) -> float:
+        """rms of :attr:`weight` over the points (selected by ``mask``); 1 when unknown or empty."""
+        if self.weight is None:
+            return 1.0
+        w = self.weight if mask is None else self.weight[mask]
+        return float(np.sqrt(np.mean(w * w))) if len(w) else 1.0
 
     def between(self, t0: float, t1: float) -> np.ndarray:
         """Points with t0 <= t < t1."""
@@ -143,7 +154,12 @@ def stroboscopic(series: MotionSeries, phase0: float = 0.0, slopes: np.ndarray |
     ts = t[i] + (targets - ph[i]) / (ph[i + 1] - ph[i]) * (t[i + 1] - t[i])
     slopes = node_slopes(series) if slopes is None else slopes
     zs, _ = interpolate(t, series.z, slopes, ts)
-    return Section(ts, zs, "stroboscopic")
+    return Section(ts, zs, "stroboscopic", _weight(np.clip((ts - t[i]) / (t[i + 1] - t[i]), 0.0, 1.0)))
+
+
+def _weight(u: np.ndarray) -> np.ndarray:
+    """16 u²(1 − u)²: the Hermite error at u relative to its midpoint value."""
+    return 16.0 * u * u * (1.0 - u) * (1.0 - u)
 
 
 def principal_axis(z: np.ndarray) -> tuple[complex, complex]:
@@ -195,7 +211,8 @@ def crossing_section(series: MotionSeries, slopes: np.ndarray | None = None) -> 
     tau_med = float(np.median(tau))
     radius = float(np.sqrt(np.mean(np.abs(z - m) ** 2)))
     along = ALONG_WEIGHT * radius * (2 * np.pi / tau_med) * (tau - tau_med)
-    return Section(tc[:-1], val.imag[:-1] + 1j * along, "crossing")
+    w = _weight(u)  # a point carries the errors of its crossing and, in its timing, of the next
+    return Section(tc[:-1], val.imag[:-1] + 1j * along, "crossing", np.maximum(w[:-1], w[1:]))
 
 
 # -- periods and clusters ---------------------------------------------------------------
@@ -206,6 +223,11 @@ def return_distance(points: np.ndarray, lag: int, quantile: float = RETURN_QUANT
     return float(np.quantile(np.abs(points[lag:] - points[:-lag]), quantile))
 
 
+#: Periods above this many points are accepted only with a long lag of at least 2 n (4
+#: repetitions in the series), so that a long period is always checked over twice its length.
+SHORT_PERIOD = 12
+
+
 def find_period(points: np.ndarray, scale: float, n_max: int, tol: float, min_repeats: int = 3) -> PeriodResult:
     """Smallest period n <= n_max of a section series, or None.
 
@@ -213,13 +235,15 @@ def find_period(points: np.ndarray, scale: float, n_max: int, tol: float, min_re
     multiple of n not above half the points) are below ``tol`` × ``scale``: the long lag
     rejects a quasi-periodic rotation number close to p/n, which returns nearly after n
     points but drifts away over L.  Only n with at least ``min_repeats`` repetitions in
-    the series are tried.
+    the series are tried, and n > :data:`SHORT_PERIOD` only with L >= 2 n.
     """
     m = len(points)
     dist = []
     if scale <= 0:
         return PeriodResult(1, 0.0, 0.0, [0.0])
     for n in range(1, min(n_max, m // min_repeats) + 1):
+        if n > SHORT_PERIOD and 4 * n > m:
+            break
         d = return_distance(points, n) / scale
         dist.append(d)
         if d <= tol:

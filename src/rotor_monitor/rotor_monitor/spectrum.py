@@ -13,6 +13,19 @@ line at +Ω, a backward whirl at −Ω.  An elliptical orbit has both.
 * Broadband measure: the share of the (mean-removed) signal power outside ±PEAK_HALF_WIDTH
   bins of every peak.  Lines (periodic, quasi-periodic motion) give ≈ 0, plus the noise
   power share; a continuous (chaotic) spectrum gives a substantial share.
+* Noise floor: the median bin of the periodogram.  The lines of a periodic or quasi-periodic
+  orbit, and the continuum of a chaotic one, fill a few hundred of the window's thousands of
+  bins near the low harmonics; the median bin lies in the empty rest of the band, where
+  only white measurement noise has power.  The periodogram of white noise is exponentially
+  distributed about σ² Σw² (σ² = E|n|² per sample), so its median is ln 2 of that:
+  ``noise_rms`` = √(median / (ln 2 Σw²)) is the noise per sample, ``noise_share`` its share
+  of the window's power.  Noise-free data give a floor of numerical dust (≈ 1e-7 of the
+  orbit radius at −92 dB sidelobes).
+* Interpolation error: the section points are interpolated between samples with cubic
+  Hermite polynomials (:mod:`.poincare`), whose error on a line A e^{iωt} is at most
+  (5/384) A (ω dt)⁴ (spline slopes; 1/384 with measured ones).  ``interpolation_error`` sums
+  this bound over the lines, in units of the window's rms radius, so the classifier can size
+  its return tolerance from the data (:mod:`.classifier`).
 * Peaks are named relative to a reference frequency (the synchronous Ω/2π when the shaft
   phase is known, else the dominant line): 1X, kX (super-harmonic), p/qX with q <= Q_MAX
   (sub-harmonic family Ω/q), or incommensurate (no such ratio within half a bin).  With a
@@ -58,6 +71,9 @@ COMBINATION_ORDER = 4
 MAX_BASES = 3
 #: Lines reported in the evidence (all of them count for the broadband measure).
 MAX_REPORTED_PEAKS = 16
+#: Error bound of the not-a-knot cubic spline, (5/384) h⁴ max|f⁗| (de Boor); the Hermite
+#: interpolant with measured slopes is 5x tighter, the bound is used for both.
+INTERPOLATION_BOUND = 5.0 / 384.0
 
 
 @dataclass(frozen=True)
@@ -90,6 +106,9 @@ class SpectrumResult:
     peaks: list[Peak] = field(default_factory=list)
     n_peaks: int = 0
     bases_hz: list[float] = field(default_factory=list)
+    noise_rms: float = 0.0  # white noise per sample (units of z), from the median bin
+    noise_share: float = 0.0  # its share of the window's power
+    interpolation_error: float = 0.0  # cubic interpolation error bound, in rms radii of z
 
     @property
     def incommensurate_pairs(self) -> list[tuple[float, float]]:
@@ -102,7 +121,8 @@ class SpectrumResult:
             "resolution_hz": self.resolution_hz, "dominant_hz": self.dominant_hz,
             "broadband": self.broadband, "n_peaks": self.n_peaks,
             "peaks": [p.to_dict() for p in self.peaks],
-            "bases_hz": list(self.bases_hz),
+            "bases_hz": list(self.bases_hz), "noise_rms": self.noise_rms, "noise_share": self.noise_share,
+            "interpolation_error": self.interpolation_error,
             "incommensurate_pairs": [list(p) for p in self.incommensurate_pairs],
         }
 
@@ -189,10 +209,13 @@ def analyse(z: np.ndarray, dt: float, f_sync: float | None = None) -> SpectrumRe
     freqs, power = power_spectrum(z, dt)
     df = 1.0 / (n * dt)
     total = float(power.sum())
+    floor = float(np.median(power)) / math.log(2)
+    noise = dict(noise_rms=math.sqrt(floor / float(np.sum(blackman_harris(n) ** 2))),
+                 noise_share=min(1.0, n * floor / total) if total > 0 else 0.0)
     idx = find_peaks(power)
     if total <= 0 or len(idx) == 0:
         return SpectrumResult(f_sync, "synchronous" if f_sync else "none", df, 0.0,
-                              0.0 if total <= 0 else 1.0)
+                              0.0 if total <= 0 else 1.0, **noise)
     in_peak = np.zeros(n, bool)
     for k in idx:
         in_peak[np.arange(k - PEAK_HALF_WIDTH, k + PEAK_HALF_WIDTH + 1) % n] = True
@@ -200,6 +223,7 @@ def analyse(z: np.ndarray, dt: float, f_sync: float | None = None) -> SpectrumRe
     f_peak = [_refine(freqs, power, k, df) for k in idx]
     frac = [float(power[np.arange(k - PEAK_HALF_WIDTH, k + PEAK_HALF_WIDTH + 1) % n].sum() / total) for k in idx]
     dominant = f_peak[0]
+    interp = INTERPOLATION_BOUND * sum(math.sqrt(w) * (2 * math.pi * f * dt) ** 4 for f, w in zip(f_peak, frac))
     if f_sync:
         ref, ref_kind = float(f_sync), "synchronous"
     elif dominant != 0.0:
@@ -228,4 +252,5 @@ def analyse(z: np.ndarray, dt: float, f_sync: float | None = None) -> SpectrumRe
             if not _explained(f, bases, unit, 1.5 * df):
                 bases.append(f)
         bases = [ref] + bases
-    return SpectrumResult(ref, ref_kind, df, dominant, broadband, peaks[:MAX_REPORTED_PEAKS], len(peaks), bases)
+    return SpectrumResult(ref, ref_kind, df, dominant, broadband, peaks[:MAX_REPORTED_PEAKS], len(peaks), bases,
+                          interpolation_error=float(interp), **noise)

@@ -30,24 +30,55 @@ def available() -> bool:
     return True
 
 
+def class_name(cls: str, period: int | None) -> str:
+    """The diagram's name of a classifier class (``periodic-n``; ``transient`` → ``unresolved``)."""
+    if cls == "periodic":
+        return f"periodic-{period}"
+    return _NAMES.get(cls, "unresolved")
+
+
+def twin_series(p: TwinParams, state_si, n_rev: int, samples_per_rev: int = 20, steps_per_rev: int = 400,
+                noise: float = 0.0, rng=None):
+    """``n_rev`` revolutions of the continuous-law twin from ``state_si``, sampled
+    ``samples_per_rev`` times per revolution, as a :class:`~rotor_monitor.series.MotionSeries`
+    with velocities and shaft phase; None when the orbit is not finite (unbounded).
+
+    ``noise``: Gaussian measurement noise per sample and coordinate, as a fraction of that
+    coordinate's rms about its mean (positions and velocities), drawn from ``rng``.
+    """
+    from .series import make_series
+
+    if not np.all(np.isfinite(state_si)):
+        return None
+    t, st = dense_orbit(p, state_si, n_rev, steps_per_rev, samples_per_rev)
+    if not np.all(np.isfinite(st)):
+        return None
+    if noise:
+        rng = np.random.default_rng(0) if rng is None else rng
+        st = st + rng.normal(size=st.shape) * (noise * st.std(axis=0))
+    phase = p.numerics.poincare_phase_rad + p.rotor.spin_speed_rad_s * t
+    return make_series(t, st[:, 0], st[:, 1], st[:, 2], st[:, 3], phase, air_gap_m=p.amb.air_gap_m)
+
+
+def series_classes(series, window_rev: float, hop_rev: float | None = None, phase0: float = 0.0):
+    """(per-window names, verdict name) of the sliding-window classifier on ``series`` (None:
+    unbounded) with windows of ``window_rev`` revolutions (hop: the window, i.e. disjoint)."""
+    from .classifier import classify_series
+
+    if series is None:
+        return ["unbounded"], "unbounded"
+    v = classify_series(series, window_rev, window_rev if hop_rev is None else hop_rev, phase0)
+    return [class_name(w.cls, w.period) for w in v.windows], class_name(v.cls, v.period)
+
+
 def window_class(p: TwinParams, state_si, n_rev: int = 256, samples_per_rev: int = 20,
                  steps_per_rev: int = 400) -> str:
     """The window classifier's verdict on ``n_rev`` revolutions from ``state_si``, as a diagram
     class name (``periodic-n``, ``quasi-periodic``, ``chaotic``, ``unbounded``, ``unresolved``)."""
-    from .classifier import classify
+    from .classifier import HOP_REV, WINDOW_REV
 
-    if not np.all(np.isfinite(state_si)):
-        return "unbounded"
-    t, st = dense_orbit(p, state_si, n_rev, steps_per_rev, samples_per_rev)
-    if not np.all(np.isfinite(st)):
-        return "unbounded"
-    om = p.rotor.spin_speed_rad_s
-    phase = p.numerics.poincare_phase_rad + om * t
-    v = classify(t, st[:, 0], st[:, 1], vx=st[:, 2], vy=st[:, 3], phase=phase, air_gap_m=p.amb.air_gap_m,
-                 phase0=p.numerics.poincare_phase_rad % (2 * math.pi))
-    if v.cls == "periodic":
-        return f"periodic-{v.period}"
-    return _NAMES.get(v.cls, "unresolved")
+    s = twin_series(p, state_si, n_rev, samples_per_rev, steps_per_rev)
+    return series_classes(s, WINDOW_REV, HOP_REV, p.numerics.poincare_phase_rad % (2 * math.pi))[1]
 
 
 def sweep_window_classes(result, base: TwinParams, n_rev: int = 256, progress=None) -> np.ndarray:
