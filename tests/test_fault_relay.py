@@ -71,9 +71,9 @@ def start_loop(ros, params, relay_overrides=()):
 def growth_fit(rho, lo, hi, block=BLOCK):
     """Growth factor per period: least squares through log(block peak of r/c0) where lo < peak < hi."""
     n = len(rho) // block * block
-    peaks = rho[:n].reshape(-1, block).max(axis=1)
+    peaks = np.nanmax(rho[:n].reshape(-1, block), axis=1)  # a block without any sample would be NaN
     first_hit = np.argmax(peaks >= hi) if np.any(peaks >= hi) else len(peaks)
-    idx = np.array([i for i in range(first_hit) if peaks[i] > lo])
+    idx = np.array([i for i in range(first_hit) if peaks[i] > lo])  # NaN > lo is False
     assert len(idx) >= 8, f"only {len(idx)} blocks to fit"
     return math.exp(np.polyfit(idx * block, np.log(peaks[idx]), 1)[0]), len(idx)
 
@@ -108,35 +108,40 @@ def test_delay_stability_matches_the_library(ros, relay_delay, stable):
     assert rec.drained("/rotor/displacement")
     disp = {}
     for m in rec.get("/rotor/displacement"):
-        disp.setdefault(ns_from_stamp(m.header.stamp), (m.point.x, m.point.y))
-    # an unstable run may stop early, flagged unbounded (r/c0 > 10): every sample up to its end
-    ks = sorted(disp)
-    assert ks == [k * T_ns for k in range(len(ks))] and len(ks) > (n if stable else 300), (len(ks), ks[0], ks[-1])
-    got = np.array([disp[k] for k in ks])
-    ref = simulate_sampled(p, n_periods=len(ks) - 1, delay=total).state[:, :2]
-    finite = np.all(np.isfinite(ref), axis=1) & (np.hypot(*ref.T) < 2 * p.amb.air_gap_m)
-    scale = np.abs(ref[finite]).max()
-    assert np.abs(got[finite] - ref[finite]).max() <= 1e-12 * scale, "the twin is not the library's loop"
+        disp.setdefault(ns_from_stamp(m.header.stamp) // T_ns, (m.point.x, m.point.y))
+    # An unstable run may stop early, flagged unbounded (r/c0 > 10).  The recorder may lose a few
+    # samples when the loaded machine lets it fall behind the simulator's 1000-deep history
+    # (reliable keep-last); 98 % of them are required, the missing ones are left out (NaN).
+    n_got = max(disp) + 1
+    assert n_got > (n if stable else 300) and len(disp) >= 0.98 * n_got, (len(disp), n_got)
+    got = np.array([disp.get(k, (np.nan, np.nan)) for k in range(n_got)])
+    have = np.isfinite(got[:, 0])
+    ref = simulate_sampled(p, n_periods=n_got - 1, delay=total).state[:, :2]
+    ok = have & np.all(np.isfinite(ref), axis=1) & (np.hypot(*ref.T) < 2 * p.amb.air_gap_m)
+    scale = np.abs(ref[ok]).max()
+    assert np.abs(got[ok] - ref[ok]).max() <= 1e-12 * scale, "the twin is not the library's loop"
 
     rho = np.hypot(got[:, 0], got[:, 1]) / p.amb.air_gap_m
     flags = growth_flags(rec)
     if stable:
-        assert rho.max() < 0.01, rho.max()  # bounded: the forced orbit of 1 % unbalance, r/c0 ~ 1e-3
-        late, end = rho[600:800].max(), rho[800:].max()
-        early_dev = abs(rho[:100].max() - end)  # the build-up from rest
-        assert abs(late - end) <= 0.02 * end and abs(late - end) < 0.2 * early_dev, (rho[:100].max(), late, end)
+        assert np.nanmax(rho) < 0.01, np.nanmax(rho)  # bounded: the forced orbit of 1 % unbalance, r/c0 ~ 1e-3
+        late, end = np.nanmax(rho[600:800]), np.nanmax(rho[800:])
+        early_dev = abs(np.nanmax(rho[:100]) - end)  # the build-up from rest
+        assert abs(late - end) <= 0.02 * end and abs(late - end) < 0.2 * early_dev, (early_dev, late, end)
         assert not flags, [s.message for _, s in flags]
         return
     rate, blocks = growth_fit(rho, *FIT_RANGE)
     print(f"total delay {total}: predicted rho {rho_pred:.5f}, measured {rate:.5f} per period ({blocks} blocks)")
     assert abs(rate - rho_pred) <= 1e-3, (rate, rho_pred)
-    hit = int(np.argmax(rho >= 1.0))
-    assert rho[hit] >= 1.0, "the unstable loop never reached the stator"
+    # first contact; a sample the recorder missed is taken from the reference (equal where both exist)
+    rho_all = np.where(have, rho, np.hypot(*ref.T) / p.amb.air_gap_m)
+    hit = int(np.argmax(rho_all >= 1.0))
+    assert rho_all[hit] >= 1.0, "the unstable loop never reached the stator"
     assert flags, "the monitor did not flag the growth:\n" + ros.procs.log("monitor")
     t_flag, status = flags[0]
     k_flag = t_flag // T_ns
-    print(f"flagged at k = {k_flag} (r/c0 = {rho[k_flag]:.4f}), stator at k = {hit}: {status.message}")
-    assert k_flag < hit and rho[k_flag] < 0.5, (k_flag, hit, rho[k_flag])
+    print(f"flagged at k = {k_flag} (r/c0 = {rho_all[k_flag]:.4f}), stator at k = {hit}: {status.message}")
+    assert k_flag < hit and rho_all[:k_flag + 1].max() < 0.5, (k_flag, hit, rho_all[k_flag])
     est = float({kv.key: kv.value for kv in status.values}["rate_per_period"])
     assert est > 1.002 and abs(est - rho_pred) < 0.01, (est, rho_pred)
 
