@@ -1,8 +1,13 @@
 """Benchmark of the closed loop over DDS (issue 3): three node processes on this machine.
 
-Real time at 1 kHz: round trip (displacement stamp published → currents received by the
-simulator) p50/p99/max, tick lateness p99, missed periods in percent; then the highest control
-rate that still holds (missed < 1 %); lockstep throughput in control periods per second.
+First the floor the OS gives any Python process here (timer wake-up lateness, a cross-process
+pipe round trip) and a bare rclpy ping/echo at 1 kHz, the baseline.  Then real time at 1 kHz:
+round trip (displacement stamp published → currents received by the simulator) p50/p99/max,
+missed periods (ticks run more than a period late), tick jitter p99 (how late a tick ran
+after its due time), late answers (ticks that had to hold an
+older answer: the only timing fault that changes the physics), skipped periods, watchdog
+firings, achieved tick rate; then the highest control rate that still holds (missed < 1 %);
+lockstep throughput in control periods per second.
 
     .venv/bin/python bench/bench_loop.py [--duration 10] [--rates 1000 2000 4000] [--quick]
 """
@@ -51,7 +56,45 @@ def real_time(duration: float, rate: float, domain: int, record: bool = False) -
     return {"rate_hz": rate, "ticks": ticks, "wall_s": st.get("wall_s", np.nan),
             "rt_p50_ms": float(np.nanpercentile(lat, 50)), "rt_p99_ms": float(np.nanpercentile(lat, 99)),
             "rt_max_ms": float(np.nanmax(lat)), "missed_pct": 100.0 * st["missed_periods"] / max(ticks, 1),
-            "rho_max": st["rho_max"], "unbounded": st["unbounded"]}
+            "rho_max": st["rho_max"], "unbounded": st["unbounded"],
+            "late_pct": 100.0 * st.get("late_answers", 0) / max(ticks, 1),
+            "skipped_pct": 100.0 * st.get("skipped_periods", 0) / max(ticks, 1),
+            "failsafe": st.get("failsafe_engaged", 0), "jitter_p99_ms": 1e3 * st.get("tick_lateness_p99_s", np.nan),
+            "rate_hz_achieved": st.get("ticks_run", 0) / st.get("wall_s", np.nan)}
+
+
+def kernel_floor(n: int = 2000, period_s: float = 1e-3) -> dict:
+    """What the OS alone gives a Python process here: the overshoot of a sleep of 0.9 period
+    (how late a timer wakes) and a pipe round trip to a second process (a cross-process wake-up),
+    each p50/p99 in ms.  No Python loop at 1 kHz can do better than these."""
+    import time
+
+    over = []
+    for _ in range(n):
+        t = time.perf_counter()
+        time.sleep(0.9 * period_s)
+        over.append(time.perf_counter() - t - 0.9 * period_s)
+    r1, w1 = os.pipe()
+    r2, w2 = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # echo child
+        try:
+            while os.read(r1, 1) == b"x":
+                os.write(w2, b"x")
+        finally:
+            os._exit(0)
+    rt = []
+    for _ in range(n):
+        t = time.perf_counter()
+        os.write(w1, b"x")
+        os.read(r2, 1)
+        rt.append(time.perf_counter() - t)
+        time.sleep(0.8 * period_s)
+    os.write(w1, b"q")
+    os.waitpid(pid, 0)
+    o, r = np.array(over) * 1e3, np.array(rt) * 1e3
+    return {"sleep_over_p50_ms": float(np.percentile(o, 50)), "sleep_over_p99_ms": float(np.percentile(o, 99)),
+            "pipe_rt_p50_ms": float(np.percentile(r, 50)), "pipe_rt_p99_ms": float(np.percentile(r, 99))}
 
 
 def echo_baseline(seconds: float, rate: float, domain: int) -> dict:
@@ -89,16 +132,22 @@ def main(argv=None) -> int:
         a.duration, a.rates = 2.0, [1000.0, 2000.0]
     domain = 150 + os.getpid() % 50
     print(f"# closed loop over DDS, 3 processes, {os.cpu_count()} cores; {a.duration:g} s simulated per run")
+    k = kernel_floor()
+    print(f"OS floor: sleep(0.9 ms) wakes late by p50 {k['sleep_over_p50_ms']:.3f} / "
+          f"p99 {k['sleep_over_p99_ms']:.3f} ms; "
+          f"pipe round trip to another process p50 {k['pipe_rt_p50_ms']:.3f} / p99 {k['pipe_rt_p99_ms']:.3f} ms")
     base = echo_baseline(min(a.duration, 5.0), 1000.0, domain)
     print(f"baseline, bare rclpy echo at 1 kHz (bench/rclpy_echo.py): timer {base['rate_hz']:.0f} Hz, "
           f"rt p50 {base['p50_ms']:.3f} ms, p99 {base['p99_ms']:.3f} ms, max {base['max_ms']:.3f} ms")
     print(f"{'rate Hz':>8} {'ticks':>7} {'rt p50 ms':>10} {'rt p99 ms':>10} {'rt max ms':>10} {'missed %':>9} "
-          f"{'rho max':>8}")
+          f"{'jit p99':>8} {'late %':>7} {'skip %':>7} {'wd':>3} {'ticks/s':>8} {'rho max':>8}")
     held = None
     for rate in a.rates:
         r = real_time(a.duration, rate, domain)
         print(f"{r['rate_hz']:8.0f} {r['ticks']:7d} {r['rt_p50_ms']:10.3f} {r['rt_p99_ms']:10.3f} "
-              f"{r['rt_max_ms']:10.3f} {r['missed_pct']:9.3f} {r['rho_max']:8.3f}")
+              f"{r['rt_max_ms']:10.3f} {r['missed_pct']:9.3f} {r['jitter_p99_ms']:8.3f} {r['late_pct']:7.2f} "
+              f"{r['skipped_pct']:7.2f} "
+              f"{r['failsafe']:3d} {r['rate_hz_achieved']:8.1f} {r['rho_max']:8.3f}")
         if rate == 1000.0:
             print(f"{'':8} twin / bare echo at 1 kHz: p50 x{r['rt_p50_ms'] / base['p50_ms']:.2f}, "
                   f"p99 x{r['rt_p99_ms'] / base['p99_ms']:.2f}")
@@ -107,7 +156,7 @@ def main(argv=None) -> int:
     print(f"highest rate held (missed < 1 %): {held:g} Hz" if held else "no rate held (missed < 1 %)")
     r = real_time(a.duration, 1000.0, domain, record=True)
     print(f"1 kHz with recording (bag + rerun .rrd): rt p50 {r['rt_p50_ms']:.3f} ms, p99 {r['rt_p99_ms']:.3f} ms, "
-          f"missed {r['missed_pct']:.3f} %, rho max {r['rho_max']:.3f}")
+          f"missed {r['missed_pct']:.3f} %, late answers {r['late_pct']:.2f} %, rho max {r['rho_max']:.3f}")
     ls = lockstep(a.duration, domain)
     print(f"lockstep: {ls['periods']} periods in {ls['wall_s']:.2f} s wall (first to last answer) = "
           f"{ls['periods_per_s']:.0f} periods/s")

@@ -90,4 +90,4 @@ def test_an_overdue_sample_is_resent_once_per_timeout_and_keeps_its_first_send_t
     st.sent(7, 0.6)  # resent: the next resend is due 0.5 s later, not at once
     assert not st.overdue(7, 0.62, 0.5) and st.overdue(7, 1.11, 0.5)
     st.answered(7, 1.2)
-    assert st.latencies == [1.2]  # latency from the first publication
+    assert list(st.latencies) == [1.2]  # latency from the first publication

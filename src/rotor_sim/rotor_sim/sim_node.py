@@ -189,7 +189,7 @@ class SimNode(Node):
                 if cur is None:
                     return  # waiting for the answer: the next answer or timer call runs it
                 self.last_currents = cur
-            self.stats.tick_at(now, due - self.engine.k)
+            self.stats.tick_at(now, due - self.engine.k, now - self.ticks.due_time(self.engine.k))
             self.since_current += 1
             self.engine.tick(cur)
             self.after_tick()

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 RING = 4096  # samples whose send time is remembered for the round-trip latency
+KEEP = 100_000  # latencies and tick lateness kept for the percentiles (the newest; memory stays bounded)
 
 
 class SimStats:
     """Counts and timings the simulator reports on /diagnostics and in its stats file.
 
     Round trip: wall time from publishing sample k to receiving currents stamped k.
-    Jitter: lateness of each real-time tick after its nominal wall time.  A *missed* period
+    Jitter: lateness of each real-time tick after its due wall time.  A *missed* period
     is one that ran more than one period late (it was caught up in a burst).
     """
 
@@ -20,8 +23,9 @@ class SimStats:
         self._sent = np.full(RING, np.nan)
         self._sent_k = np.full(RING, -1, dtype=np.int64)
         self._published = np.full(RING, np.nan)  # last publication (first or resend) of each sample
-        self.latencies: list[float] = []
-        self.lateness: list[float] = []
+        self.latencies: deque[float] = deque(maxlen=KEEP)
+        self.lateness: deque[float] = deque(maxlen=KEEP)
+        self.ticks_run = 0
         self.missed = 0
         self.skipped = 0
         self.dropped = 0
@@ -51,13 +55,15 @@ class SimStats:
         i = k % RING
         return self._sent_k[i] == k and np.isfinite(self._sent[i]) and now - self._published[i] > timeout
 
-    def tick_at(self, now: float, backlog: int) -> None:
-        """A real-time tick runs at ``now`` with ``backlog`` ticks due (1 = on time)."""
+    def tick_at(self, now: float, backlog: int, late_s: float | None = None) -> None:
+        """A real-time tick runs at ``now``, ``late_s`` after its due time, with ``backlog`` ticks
+        due (1 = on time)."""
         if self._t0 is None:
             self._t0 = now
         if backlog > 1:
             self.missed += 1
-        self.lateness.append((backlog - 1) * self.period_s)
+        self.lateness.append((backlog - 1) * self.period_s if late_s is None else late_s)
+        self.ticks_run += 1
         self._t_last = now
 
     def overrun(self, dropped: int) -> None:
@@ -66,7 +72,7 @@ class SimStats:
         self.skipped += dropped
 
     def summary(self, with_samples: bool = False) -> dict:
-        lat = np.array(self.latencies[-100000:]) if self.latencies else np.array([np.nan])
+        lat = np.array(self.latencies) if self.latencies else np.array([np.nan])
         out = {
             "answers": self.answers,
             "dropped_messages": self.dropped,
@@ -77,11 +83,12 @@ class SimStats:
             "latency_p99_s": float(np.nanpercentile(lat, 99)),
             "latency_max_s": float(np.nanmax(lat)),
         }
-        if self._t0 is not None and len(self.lateness) > 1:
-            out["ticks_run"] = len(self.lateness)
+        if self._t0 is not None and self.ticks_run > 1:
+            out["ticks_run"] = self.ticks_run
+            out["tick_lateness_p99_s"] = float(np.percentile(np.array(self.lateness), 99))
             out["wall_s"] = self._t_last - self._t0
         if self._first_answer is not None:
             out["loop_wall_s"] = self._last_answer - self._first_answer
         if with_samples:
-            out["latencies_s"] = [float(v) for v in self.latencies[-100000:]]
+            out["latencies_s"] = [float(v) for v in self.latencies]
         return out
