@@ -19,6 +19,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
+  <!-- mcap, mcap-ros2-support and rerun-sdk have no rosdep key (ros/rosdistro rosdep/python.yaml):
+       they come from pip, see docker/Dockerfile and requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
 
