@@ -20,6 +20,15 @@ hostile = st.one_of(
 )
 
 
+#: the cross-field checks of TwinParams: refused field -> the fields of its relation
+CROSS = {
+    "rotor.stiffness_asymmetry_n_per_m": {"rotor.stiffness_asymmetry_n_per_m", "rotor.stiffness_n_per_m"},
+    "rotor.cubic_stiffness_asymmetry_n_per_m3": {"rotor.cubic_stiffness_asymmetry_n_per_m3",
+                                                 "rotor.cubic_stiffness_n_per_m3"},
+    "numerics.step_s": {"numerics.step_s", "controller.rate_hz"},
+}
+
+
 @settings(max_examples=400, deadline=None)
 @given(changes=st.lists(st.tuples(st.sampled_from(FIELDS), hostile), min_size=1, max_size=4))
 def test_loader_refuses_with_the_field_name_or_accepts_a_valid_set(changes):
@@ -30,8 +39,11 @@ def test_loader_refuses_with_the_field_name_or_accepts_a_valid_set(changes):
         p = from_dict(data)
     except ParameterError as exc:
         msg = str(exc)
-        assert any(f"{s}.{n}" in msg for (s, n), _ in changes) or "numerics.step_s" in msg \
-            or "rotor." in msg, msg
+        changed = {f"{s}.{n}" for (s, n), _ in changes}
+        head = msg.split(":", 1)[0]
+        # a field's own refusal names it; a cross-field one names the field it refuses, and one of
+        # the fields of that relation was changed
+        assert head in changed or changed & CROSS.get(head, set()), msg
         return
     assert isinstance(p, TwinParams)
     for v in p.flat().values():  # whatever was accepted is finite and typed
