@@ -96,6 +96,14 @@ def config_node_options(config: str | Path | None) -> dict:
     return out
 
 
+def merged_node_options(from_file: dict, from_flags: dict) -> dict:
+    """Each node's options: the config file's, overridden by what the command line set."""
+    out = {name: dict(opts) for name, opts in from_file.items()}
+    for name, opts in from_flags.items():
+        out[name] = {**out.get(name, {}), **opts}
+    return out
+
+
 def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> Path:
     """One ROS 2 parameters file: the twin's set under ``/**`` and each node's options."""
     path = out / "params.yaml"
@@ -115,9 +123,8 @@ def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path
                              + " (use --allow-unstable to run anyway)")
     out = prepare_out_dir(out)
     check_outputs_free(out, record, rerun)
-    options = config_node_options(config)  # the command line's own options win over the file's
-    for name, opts in node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun).items():
-        options[name] = {**options.get(name, {}), **opts}
+    options = merged_node_options(config_node_options(config),
+                                  node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun))
     params_file = write_params_file(p, out, options, source)
     sup = Supervisor(isolated_env(domain_id))
     nodes = {name: NodeProcess(name, _niced(name, lockstep, record) + node_argv(module, [params_file]),
