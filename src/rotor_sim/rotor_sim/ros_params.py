@@ -20,8 +20,12 @@ from .params import ParameterError, TwinParams, describe_range, field_specs, fro
 
 
 def _descriptor(desc: str, unit: str, accepted: str, lo=None, hi=None, kind=float, read_only=False):
+    # dynamic typing: the type is checked by the node's own callback, which names the parameter and
+    # what it accepts (rclpy's check says only "Wrong parameter type"), and takes an integer for a
+    # double (`ros2 param set /rotor_sim rotor.spin_speed_rad_s 400`)
     d = ParameterDescriptor(description=f"{desc} [{unit}]" if unit else desc,
-                            additional_constraints=f"accepted: {accepted}", read_only=read_only)
+                            additional_constraints=f"accepted: {accepted}", read_only=read_only,
+                            dynamic_typing=True)
     if kind is float and lo is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
     elif kind is int and lo is not None and not isinstance(lo, bool):
