@@ -36,7 +36,7 @@ SPEEDS = {
 #: disagree with probability 0.995, at 0.975 with 0.9999 (binomial).  The set is fixed and
 #: the run deterministic, so the margin is for changes of the plant or the integrator that
 #: move the narrow windows (period-3 and chaos are 0.001–0.006 wide in Ω̄), not for luck; the
-#: classifier of before the adaptive tolerance scores about 55 % here and fails.
+#: classifier of before the adaptive tolerance (fixed 5 % return tolerance) scores 39 % here.
 MIN_AGREEMENT = 0.85
 
 

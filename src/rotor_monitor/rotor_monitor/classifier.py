@@ -70,8 +70,9 @@ NOISE_MARGIN = 2.0
 #: leave room for orbits still settling at a Floquet multiplier close to 1.
 TOL_MIN = 1e-4
 #: Ceiling of the tolerance: 0.1 of the orbit radius, the closest a quasi-periodic section of
-#: the synthetic set comes to a period-n return away from a resonance.  Noise above ≈ 2.3 %
-#: of the orbit radius hits it, and periodic windows start to fail (docs/CLASSIFIER.md §7).
+#: the synthetic set comes to a period-n return away from a resonance.  Noise of 2.3 % of the
+#: orbit radius reaches it; periodic windows fail once the statistic itself (2.15 × noise)
+#: passes it, from ≈ 4.5 % (docs/CLASSIFIER.md §7: 8 of 8 right at 3 %, 4 of 8 at 5 %).
 TOL_MAX = 0.1
 #: Cluster radius for the cluster count (evidence), in units of the return tolerance: twice
 #: it, so the noisy repeats of one periodic point fall into one cluster.
@@ -87,8 +88,8 @@ K_CHAOTIC = 0.5
 NOISE_BROADBAND_FACTOR = 5.0
 #: ... and at least BROADBAND_MIN_CHAOS in any case, for noise-free data: on the twin's own
 #: output (bench/classifier_agreement.py, docs/CLASSIFIER.md §6) every torus window with
-#: K >= 0.5 has B < 1e-5, and the light-rub chaos has B >= 1.1e-5 (a thin margin; below it
-#: such chaos is reported quasi-periodic).
+#: K >= 0.5 has B < 1e-5, and 93 % of the light-rub chaos windows have B >= 1e-5 (a thin
+#: margin, chosen on that data; the rest is reported quasi-periodic).
 BROADBAND_MIN_CHAOS = 1e-5
 #: A continuous spectrum holding 1e-3 of the power, and at least BROADBAND_NOISE_RATIO = 10x
 #: the white-noise floor's share, is chaos even if K is low.  A line spectrum plus white noise
@@ -321,8 +322,8 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
 def return_tolerance(spec: SpectrumResult, scale: float, weight: float = 1.0) -> tuple[float, float]:
     """(e, tolerance): the estimated error of one section point and the period-return
     tolerance of a window, both in orbit rms radii (the rule at :data:`NOISE_MARGIN`).
-    ``weight``: the section points' interpolation error relative to the midpoint bound
-    (:meth:`poincare.Section.interpolation_weight`; 0 when every point falls on a sample)."""
+    ``weight``: the section points' interpolation error relative to the spectrum's midpoint
+    bound (:meth:`poincare.Section.interpolation_weight`; 0 when every point falls on a sample)."""
     if not scale > 0:
         return 0.0, TOL_MIN
     e = float(np.hypot(spec.noise_rms / scale, weight * spec.interpolation_error))

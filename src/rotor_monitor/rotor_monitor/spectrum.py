@@ -23,9 +23,9 @@ line at +Ω, a backward whirl at −Ω.  An elliptical orbit has both.
   orbit radius at −92 dB sidelobes).
 * Interpolation error: the section points are interpolated between samples with cubic
   Hermite polynomials (:mod:`.poincare`), whose error on a line A e^{iωt} is at most
-  (5/384) A (ω dt)⁴ (spline slopes; 1/384 with measured ones).  ``interpolation_error`` sums
-  this bound over the lines, in units of the window's rms radius, so the classifier can size
-  its return tolerance from the data (:mod:`.classifier`).
+  (5/384) A (ω dt)⁴ with the spline's slopes (1/384 with exact ones; the larger is used).
+  ``interpolation_error`` sums this bound over the lines, in units of the window's rms
+  radius, so the classifier can size its return tolerance from the data (:mod:`.classifier`).
 * Peaks are named relative to a reference frequency (the synchronous Ω/2π when the shaft
   phase is known, else the dominant line): 1X, kX (super-harmonic), p/qX with q <= Q_MAX
   (sub-harmonic family Ω/q), or incommensurate (no such ratio within half a bin).  With a
@@ -71,8 +71,10 @@ COMBINATION_ORDER = 4
 MAX_BASES = 3
 #: Lines reported in the evidence (all of them count for the broadband measure).
 MAX_REPORTED_PEAKS = 16
-#: Error bound of the not-a-knot cubic spline, (5/384) h⁴ max|f⁗| (de Boor); the Hermite
-#: interpolant with measured slopes is 5x tighter, the bound is used for both.
+#: Error bound of the not-a-knot cubic spline, (5/384) h⁴ max|f⁗| (de Boor).  Hermite
+#: interpolation with exact slopes is 5x tighter, but measured velocities are not always
+#: consistent with the positions to that bound (the twin's sampled PD law, whose force steps
+#: at every sample: 4e-4 of the radius at Ω h = 0.41), so the spline's bound is used for both.
 INTERPOLATION_BOUND = 5.0 / 384.0
 
 
