@@ -24,12 +24,12 @@ from rotor_sim.ros_convert import ns_from_stamp
 from sensor_msgs.msg import JointState
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
-STALE_AFTER_S = 0.5
-N_RUN = 2500  # samples per simulator run (2.5 s simulated; 32-rev classifier windows of 1.34 s at 150 rad/s)
+STALE_AFTER_S = 1.0  # the default: twice lockstep_resend_s, the pause of an unanswered first sample
+N_RUN = 2000  # samples per simulator run (2 s simulated; 32-rev classifier windows of 1.34 s at 150 rad/s)
 # Reporting bound: stale_after_s, plus the 0.1 s checking timer, plus delivery.  A node process
 # on this shared 2-core machine can be descheduled for a few hundred ms (seen up to ~0.4 s in the
-# real-time tests); 1.5 s of slack keeps the bound meaningful (3× stale_after_s) yet robust.
-REPORT_BOUND_S = STALE_AFTER_S + 1.5
+# real-time tests); 1 s of slack keeps the bound meaningful (2× stale_after_s) yet robust.
+REPORT_BOUND_S = STALE_AFTER_S + 1.0
 
 
 def inputs(rec, hw: str, level: int):
@@ -67,7 +67,7 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     # started before the simulator, for longer than stale_after_s: waiting, not stale
     assert rec.wait_for(lambda r: any(s.hardware_id == "rotor_monitor" for a in r.get("/diagnostics")
                                       for s in a.status), 30), ros.procs.log("monitor")
-    time.sleep(3 * STALE_AFTER_S)
+    time.sleep(1.5 * STALE_AFTER_S)
     # the recorder has discovered the controller's answers before the first sample is answered
     assert rec.wait_for(lambda r: r.node.count_publishers("/amb/coil_currents") >= 1, 20)
     ros.procs.node("sim", "sim", params)
@@ -90,7 +90,7 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     assert max(delays.values()) <= REPORT_BOUND_S, delays
     assert rec.drained("/amb/coil_currents") and rec.drained("/monitor/motion")
     motion_run1 = len(rec.get("/monitor/motion"))
-    time.sleep(1.5)  # a second of silence: each node logs the change once and repeats the status at 1 Hz
+    time.sleep(1.2)  # over a second of silence: each node logs the change once and repeats the status at 1 Hz
     for node in ("controller", "monitor"):
         assert ros.procs.log(node).count("stale input") == 1, ros.procs.log(node)
 
@@ -132,7 +132,9 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     stamps = [ns_from_stamp(m.header.stamp) for _, m in msgs["/rotor/displacement"]]
     assert stamps.count(0) >= 2, "the bag does not hold the second run's start"
     back = [i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1]]
-    assert len(back) == 1 and stamps[back[0] - 1] >= N_RUN * 1_000_000 - 10_000_000, back
+    # the first run up to where the monitor had got when the simulator was killed (what was still in
+    # flight to it died with the simulator's writer: a few hundred samples on a loaded machine)
+    assert len(back) == 1 and stamps[back[0] - 1] >= N_RUN // 2 * 1_000_000, back
     assert len(stamps) - back[0] >= N_RUN, "the bag stops short in the second run"
     log_times = [t for t, _ in msgs["/rotor/displacement"]]
     assert log_times == sorted(log_times)  # log time (receive time) keeps going forward

@@ -32,8 +32,9 @@ OPTIONS = (
     Option("qos_depth", 10, "1", "history depth of the input topics (reliable QoS): samples queued while an "
            "answer is computed are answered in turn (the simulator applies each by its stamp and ignores "
            "stale ones); 1 = answer only the newest sample", 1, 100000),
-    Option("stale_after_s", 0.5, "s", "report ERROR on /diagnostics when no displacement or velocity sample "
-           "arrived for this long (wall time; only once a first sample came: before that it is waiting)",
+    Option("stale_after_s", 1.0, "s", "report ERROR on /diagnostics when no displacement or velocity sample "
+           "arrived for this long (wall time; only once a first sample came: before that it is waiting); keep it "
+           "above the simulator's lockstep_resend_s, a normal pause in lockstep",
            0.05, 3600.0),
 )
 LIVE = frozenset({"controller.mode", "controller.kp_a_per_m", "controller.kd_as_per_m", "amb.bias_current_a"})
@@ -106,9 +107,10 @@ class ControllerNode(Node):
 
     # -- staleness -------------------------------------------------------------------------
     def alive(self, k: int | None = None):
-        """An input sample arrived (``k``: a displacement stamp).  After a silence longer than
-        ``stale_after_s`` or when simulated time went backwards (a restarted simulator starts
-        again at sample 0), what is kept per sample index belongs to another run: drop it."""
+        """An input sample arrived (``k``: a displacement stamp).  When simulated time went
+        backwards (a restarted simulator starts again at sample 0), what is kept per sample index
+        belongs to another run: drop it.  A silence alone is not a new run (a lockstep resend, a
+        replayed pause), so it keeps them."""
         now = time.monotonic()
         age = self.watch.age(now)
         if self.watch.seen(now) == "recovered":
@@ -116,15 +118,14 @@ class ControllerNode(Node):
             self.publish_input("OK", f"recovered: samples again after {age:.2f} s", age)
         newest = self.clock.newest_ns
         back = k is not None and self.clock.update(k)
-        if back or (age is not None and age > self.opt["stale_after_s"]):
+        if back:
             self.pending.clear()
             self.velocity.clear()
             self.filters = [FilteredDerivative(self.params.control_period_s, self.opt["derivative_cutoff_hz"])
                             for _ in range(2)]
             self.resets += 1
-            if back:
-                self.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
-                                       f"{k * 1e-9:.4f} s (a new simulator run): pending samples dropped")
+            self.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
+                                   f"{k * 1e-9:.4f} s (a new simulator run): pending samples dropped")
 
     def check_stale(self):
         if self.watch.check(time.monotonic()) == "stale":

@@ -30,7 +30,7 @@ from .topic_recorder import RECORDED_TOPICS
 
 OPTIONS = (
     Option("summary_period_s", 1.0, "s", "wall time between /diagnostics summaries", 0.05, 3600.0),
-    Option("stale_after_s", 0.5, "s", "no displacement for this long (wall time): the summary is STALE and, once "
+    Option("stale_after_s", 1.0, "s", "no displacement for this long (wall time): the summary is STALE and, once "
            "samples had arrived, an ERROR names the stale topic (an OK follows when they resume)", 0.05, 3600.0),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     Option("summary_file", "", "", "write the run's summary (JSON) here on exit; empty = do not"),
@@ -114,10 +114,11 @@ class MonitorNode(Node):
             self.join("shaft", msg.header.stamp, (msg.position[0],))
 
     def alive(self, k: int | None = None):
-        """A sample arrived (``k``: a displacement stamp).  After a silence longer than
-        ``stale_after_s``, or when simulated time went backwards (a restarted simulator starts again
-        at sample 0), the classifier's window and the half-joined samples belong to another run:
-        start them afresh.  The recording and the run's totals go on."""
+        """A sample arrived (``k``: a displacement stamp).  When simulated time went backwards (a
+        restarted simulator starts again at sample 0), the classifier's window, the growth watch
+        and the half-joined samples belong to another run: start them afresh.  A silence alone is
+        not a new run (a replay reproduces the pauses of the run).  The recording and the run's
+        totals go on."""
         now = time.monotonic()
         age = self.watch.age(now)
         if self.watch.seen(now) == "recovered":
@@ -125,11 +126,10 @@ class MonitorNode(Node):
             self.publish_input("OK", f"recovered: /rotor/displacement again after {age:.2f} s", age)
         newest = self.clock.newest_ns
         back = k is not None and self.clock.update(k)
-        if back or (age is not None and age > self.opt["stale_after_s"]):
+        if back:
             self.restart_windows()
-            if back:
-                self.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
-                                       f"{k * 1e-9:.4f} s (a new simulator run): classifier window restarted")
+            self.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
+                                   f"{k * 1e-9:.4f} s (a new simulator run): classifier window restarted")
 
     def restart_windows(self):
         self.growth.reset()
