@@ -6,6 +6,7 @@ but (much less than) the last second."""
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -13,6 +14,7 @@ import time
 import pytest
 import rrd_tools
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from ros_harness import MODULES, write_params
 from rosbags.rosbag2 import Reader
@@ -25,23 +27,33 @@ from rotor_sim.ros_convert import ns_from_stamp
 pytestmark = pytest.mark.ros
 
 
+def monitor_reached(rec) -> float:
+    """Simulated time (s) of the newest sample the monitor says it received (its 1 Hz summary)."""
+    seen = [float(v.value) for a in rec.get("/diagnostics") for st in a.status if st.name == "rotor_monitor: motion"
+            for v in st.values if v.key == "last_sample_s"]
+    seen = [t for t in seen if t == t]  # not NaN
+    return max(seen, default=0.0)
+
+
 def test_sigkill_leaves_a_recoverable_bag(ros):
     p = preset("default")
     T = round(1e9 / p.controller.rate_hz)
     bag = ros.tmp / "bag"
     params = write_params(ros.tmp / "params.yaml", p, {
         "rotor_sim": {"lockstep": True, "duration_s": 120.0, "wait_subscribers": 2},  # controller, monitor
-        "rotor_monitor": {"record_dir": str(bag), "rerun": "off", "record_flush_s": 0.5}})
-    rec = ros.recorder({"/rotor/displacement": PointStamped})
+        "rotor_monitor": {"record_dir": str(bag), "rerun": "off", "record_flush_s": 0.5, "summary_period_s": 0.2}})
+    rec = ros.recorder({"/rotor/displacement": PointStamped, "/diagnostics": DiagnosticArray})
     ros.procs.node("monitor", "monitor", params)
     niced = ["nice", "-n", "10", sys.executable, "-m"]  # the lockstep loop: the monitor gets the CPU first
     ros.procs.start("controller", [*niced, MODULES["controller"], "--ros-args", "--params-file", str(params)])
     assert rec.wait_for(lambda r: r.node.count_subscribers("/rotor/displacement") >= 3
                         and r.node.count_subscribers("/rotor/contact") >= 1, 30), ros.procs.log("monitor")
     ros.procs.start("sim", [*niced, MODULES["sim"], "--ros-args", "--params-file", str(params)])
-    assert rec.wait_for(lambda r: len(r.get("/rotor/displacement")) > 1500, 60), ros.procs.log("sim")
-    # what the bag must hold: every sample that reached this process more than 1 s before the kill
-    k_safe = max(ns_from_stamp(m.header.stamp) for m in rec.get("/rotor/displacement")) // T
+    # what the bag must hold: every sample the monitor itself had received more than 1 s before the
+    # kill, as its own summary on /diagnostics says (on a loaded machine the monitor may lag behind
+    # the simulator; what it never received is not the recorder's loss)
+    assert rec.wait_for(lambda r: monitor_reached(r) * 1e9 // T > 1000, 60), ros.procs.log("monitor")
+    k_safe = int(monitor_reached(rec) * 1e9 // T)
     time.sleep(1.0)
     ros.procs.kill("monitor", signal.SIGKILL)
     k_kill = max(ns_from_stamp(m.header.stamp) for m in rec.get("/rotor/displacement")) // T
@@ -69,12 +81,15 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
             m = store.deserialize_cdr(raw, c.msgtype)
             st = m.clock if c.topic == "/clock" else m.header.stamp
             ks.setdefault(c.topic, []).append((st.sec * 1_000_000_000 + st.nanosec) // T)
+    # samples 0..K in order, none missing; a sample may appear twice when the lockstep simulator
+    # republished it (its answer overdue by lockstep_resend_s on the loaded machine)
     disp = ks["/rotor/displacement"]
-    assert disp == list(range(len(disp))), "samples 0..K, none missing"
+    assert all(b in (a, a + 1) for a, b in zip(disp, disp[1:])) and disp[0] == 0, "samples 0..K, none missing"
+    disp = sorted(set(disp))
     assert disp[-1] >= k_safe, f"lost more than the last second: kept up to {disp[-1]}, needed {k_safe}"
     assert disp[-1] <= k_kill
     for topic in ("/clock", "/rotor/velocity", "/rotor/shaft", "/rotor/contact"):
-        assert ks[topic][: k_safe + 1] == list(range(k_safe + 1)), topic
+        assert sorted(set(ks[topic]))[: k_safe + 1] == list(range(k_safe + 1)), topic
     assert sum(len(v) for v in ks.values()) == rep.messages
 
 
@@ -98,3 +113,21 @@ def test_sigterm_and_sigint_finish_the_bag(ros, sig):
         assert set(r.topics) == set(RECORDED_TOPICS)  # every requested topic is listed, even with no message
     assert "recording" in ros.procs.log("monitor")
     assert rrd_tools.verify(ros.tmp / "twin.rrd").returncode == 0  # the .rrd is finished too
+
+
+def test_a_signal_during_start_up_still_finishes_the_bag(ros):
+    """SIGINT the moment the bag file appears, while the monitor is still being built (its rerun
+    stream and classifier come after the bag): the signal waits until the node is up, and the
+    node exits 0 with the bag finished."""
+    bag = ros.tmp / "bag"
+    params = write_params(ros.tmp / "params.yaml", preset("default"), {
+        "rotor_monitor": {"record_dir": str(bag), "rerun": "save"}})
+    ros.procs.node("monitor", "monitor", params)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (bag / "bag_0.mcap").exists():
+        time.sleep(0.005)
+    proc = ros.procs.procs["monitor"]
+    os.killpg(proc.pid, signal.SIGINT)
+    assert proc.wait(timeout=60) == 0, ros.procs.log("monitor")  # (start-up takes seconds on a loaded machine)
+    assert scan_mcap(bag / "bag_0.mcap").complete
+    assert rrd_tools.verify(ros.tmp / "twin.rrd").returncode == 0

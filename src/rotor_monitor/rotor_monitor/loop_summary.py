@@ -37,7 +37,8 @@ class LoopSummary:
 
     def window(self, wall_s: float) -> dict:
         out = {"peak_rho": self._win_peak, "rub": self._win_rub,
-               "sample_rate_hz": self._win_n / wall_s if wall_s > 0 else 0.0}
+               "sample_rate_hz": self._win_n / wall_s if wall_s > 0 else 0.0,
+               "last_sample_s": self.last_t if self.total else float("nan")}  # newest stamp received
         self._win_n, self._win_peak, self._win_rub = 0, 0.0, False
         return out
 

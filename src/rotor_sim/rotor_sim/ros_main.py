@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Iterable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 try:  # rclpy 7.1 (Jazzy) ships the C++ events executor as experimental; it cuts the per-callback cost
@@ -16,6 +18,27 @@ except ImportError:  # pragma: no cover
 
 from .params import ParameterError, describe_range, field_specs
 from .ros_params import Option
+
+
+class _StopSignals:
+    """SIGINT and SIGTERM handlers: held while the node is built, then KeyboardInterrupt."""
+
+    def __init__(self):
+        self.pending: list[int] = []
+        self.armed = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, signum, _frame):
+        if not self.armed:
+            self.pending.append(signum)
+            return
+        raise KeyboardInterrupt
+
+    def arm(self) -> None:
+        self.armed = True
+        if self.pending:
+            raise KeyboardInterrupt
 
 
 def usage(prog: str, doc: str, options: Iterable[Option]) -> str:
@@ -41,7 +64,11 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
     if "-h" in own or "--help" in own:
         print(usage(prog, doc, options))
         return 0
-    rclpy.init(args=argv)
+    # SIGINT/SIGTERM are ours, not rclpy's: one that comes while the node is being built waits
+    # until it is up (a node that opened files in its constructor then still finishes them on the
+    # way out); afterwards either one stops the spin loop below, within one slice
+    stop = _StopSignals()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = factory()
     except ParameterError as exc:
@@ -56,6 +83,7 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
     code = 0
     finished = getattr(node, "finished", None) or Future()
     try:
+        stop.arm()  # a signal that came during start-up lands here
         # short slices so that SIGINT/SIGTERM are handled promptly by every executor kind
         while rclpy.ok() and not finished.done():
             executor.spin_until_future_complete(finished, timeout_sec=0.2)
@@ -66,6 +94,7 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
             code = 1
             raise
     finally:
+        stop.armed = False  # a second signal must not cut the files short
         on_exit = getattr(node, "on_exit", None)
         if on_exit is not None:
             on_exit()

@@ -239,10 +239,13 @@ class SimNode(Node):
 
     def on_exit(self):
         # a reliable reader that is behind gets the rest only while the publisher lives: wait for acks
+        deadline = time.monotonic() + 2.0  # for all of them: a reader that died never acknowledges
         for pub in (self.pub_clock, self.pub_disp, self.pub_vel, self.pub_shaft, self.pub_contact, self.pub_diag):
+            left = deadline - time.monotonic()
             try:
-                pub.wait_for_all_acked(Duration(seconds=2.0))
-            except Exception:  # the context may already be shut down (SIGINT): nothing to wait for
+                if left <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                    break
+            except Exception:  # the context may already be shut down: nothing to wait for
                 break
         path = self.opt["stats_file"]
         if path:
