@@ -93,10 +93,10 @@ NOISE_BROADBAND_FACTOR = 5.0
 BROADBAND_MIN_CHAOS = 1e-5
 #: A continuous spectrum holding 1e-3 of the power, and at least BROADBAND_NOISE_RATIO = 10x
 #: the white-noise floor's share, is chaos even if K is low.  A line spectrum plus white noise
-#: has B <= the noise share (the noise outside the lines), so the ratio cannot be reached by
-#: noise; the twin's tori measure B <= 3e-4 at a ratio <= 6, its large-amplitude chaos (the
-#: up-sweep at σ = 0.9–1.1, whose section rotates like a torus and gives K ≈ 0.1) B >= 1.5e-3
-#: at a ratio >= 20.
+#: has B ≈ the noise share (the noise outside the lines; <= 2x measured on the synthetic set),
+#: so the ratio cannot be reached by noise; the twin's tori measure B <= 3e-4 at a ratio <= 6,
+#: its large-amplitude chaos (the up-sweep at σ = 0.9–1.1, whose section rotates like a torus
+#: and gives K ≈ 0.1) B >= 1.5e-3 at a ratio >= 20.
 BROADBAND_CHAOTIC = 1e-3
 BROADBAND_NOISE_RATIO = 10.0
 #: ... and a continuous spectrum holding 5 % of the power is chaos whatever the floor: a
