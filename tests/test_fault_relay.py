@@ -26,6 +26,7 @@ its drop count on /diagnostics.
 from __future__ import annotations
 
 import math
+import signal
 import sys
 
 import numpy as np
@@ -95,33 +96,45 @@ def test_delay_stability_matches_the_library(ros, relay_delay, stable):
     total = relay_delay + SIM_DELAY
     rho_pred = spectral_radius(p, total)
     assert (rho_pred < 1.0) == stable, f"the library predicts rho = {rho_pred} at {total} periods of delay"
-    n = 1000 if stable else 800
+    n = 1000  # periods of the stable run
     T_ns = int(round(1e9 / p.controller.rate_hz))
+    c0 = p.amb.air_gap_m
     params = write_params(ros.tmp / "params.yaml", p, {
-        # 3 subscribers: the controller, the monitor and this test's recorder (so it misses no sample)
-        "rotor_sim": {"lockstep": True, "duration_s": n * p.control_period_s, "wait_subscribers": 3},
+        # 3 subscribers: the controller, the monitor and this test's recorder (so it misses no sample).
+        # No duration: the test stops the loop once its recorder has what it needs (a simulator that
+        # exits at a duration takes the samples a lagging reader has not acknowledged with it).
+        "rotor_sim": {"lockstep": True, "wait_subscribers": 3},
         "rotor_monitor": {"rerun": "off", "classify": False}})
     rec = ros.recorder({"/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped,
                         "/diagnostics": DiagnosticArray})
     start_loop(ros, params, [f"delay_periods:={relay_delay}"])
-    assert ros.procs.wait("sim", timeout=90) == 0, ros.procs.log("sim") + ros.procs.log("relay")
+
+    def far_enough(r):
+        last = r.get("/rotor/displacement")[-1:]
+        return bool(last) and (ns_from_stamp(last[0].header.stamp) // T_ns >= n
+                               or math.hypot(last[0].point.x, last[0].point.y) / c0 >= 1.2)
+
+    assert rec.wait_for(far_enough, 90, poll=0.2), ros.procs.log("sim") + ros.procs.log("relay")
+    if not stable:  # the monitor lags the loop a little; its flag is stamped with the sample's time
+        rec.wait_for(lambda r: growth_flags(r), 10)
+    ros.procs.kill("sim", signal.SIGINT)
     assert rec.drained("/rotor/displacement")
     disp = {}
     for m in rec.get("/rotor/displacement"):
         disp.setdefault(ns_from_stamp(m.header.stamp) // T_ns, (m.point.x, m.point.y))
-    # An unstable run may stop early, flagged unbounded (r/c0 > 10).  The recorder may lose a few
-    # samples when the loaded machine lets it fall behind the simulator's 1000-deep history
-    # (reliable keep-last); 98 % of them are required, the missing ones are left out (NaN).
+    # The recorder may lose a few samples when the loaded machine lets it fall behind the simulator's
+    # 1000-deep history (reliable keep-last); 98 % of them are required, the missing ones are left
+    # out (NaN).
     n_got = max(disp) + 1
     assert n_got > (n if stable else 300) and len(disp) >= 0.98 * n_got, (len(disp), n_got)
     got = np.array([disp.get(k, (np.nan, np.nan)) for k in range(n_got)])
     have = np.isfinite(got[:, 0])
     ref = simulate_sampled(p, n_periods=n_got - 1, delay=total).state[:, :2]
-    ok = have & np.all(np.isfinite(ref), axis=1) & (np.hypot(*ref.T) < 2 * p.amb.air_gap_m)
+    ok = have & np.all(np.isfinite(ref), axis=1) & (np.hypot(*ref.T) < 2 * c0)
     scale = np.abs(ref[ok]).max()
     assert np.abs(got[ok] - ref[ok]).max() <= 1e-12 * scale, "the twin is not the library's loop"
 
-    rho = np.hypot(got[:, 0], got[:, 1]) / p.amb.air_gap_m
+    rho = np.hypot(got[:, 0], got[:, 1]) / c0
     flags = growth_flags(rec)
     if stable:
         assert np.nanmax(rho) < 0.01, np.nanmax(rho)  # bounded: the forced orbit of 1 % unbalance, r/c0 ~ 1e-3
@@ -134,7 +147,7 @@ def test_delay_stability_matches_the_library(ros, relay_delay, stable):
     print(f"total delay {total}: predicted rho {rho_pred:.5f}, measured {rate:.5f} per period ({blocks} blocks)")
     assert abs(rate - rho_pred) <= 1e-3, (rate, rho_pred)
     # first contact; a sample the recorder missed is taken from the reference (equal where both exist)
-    rho_all = np.where(have, rho, np.hypot(*ref.T) / p.amb.air_gap_m)
+    rho_all = np.where(have, rho, np.hypot(*ref.T) / c0)
     hit = int(np.argmax(rho_all >= 1.0))
     assert rho_all[hit] >= 1.0, "the unstable loop never reached the stator"
     assert flags, "the monitor did not flag the growth:\n" + ros.procs.log("monitor")
