@@ -28,12 +28,18 @@ def by_stamp(msgs, fields):
     return out
 
 
-@pytest.mark.parametrize("name,delay", [("default", 1), ("off", 0)])
-def test_lockstep_matches_offline_reference(ros, name, delay):
+#: a start off the centre, moving (the `initial_state` option: start on a chosen orbit)
+STATE0 = [2e-4, -1e-4, 0.05, 0.02]
+
+
+@pytest.mark.parametrize("name,delay,state0", [("default", 1, None), ("off", 0, None), ("default", 2, STATE0)])
+def test_lockstep_matches_offline_reference(ros, name, delay, state0):
     p = preset(name).replace(controller={"delay_periods": delay})
     T_ns = int(round(1e9 / p.controller.rate_hz))
-    params = write_params(ros.tmp / "params.yaml", p, {
-        "rotor_sim": {"lockstep": True, "duration_s": N * p.control_period_s, "wait_subscribers": 2}})
+    sim = {"lockstep": True, "duration_s": N * p.control_period_s, "wait_subscribers": 2}
+    if state0 is not None:
+        sim["initial_state"] = state0
+    params = write_params(ros.tmp / "params.yaml", p, {"rotor_sim": sim})
     rec = ros.recorder({"/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped})
     ros.procs.node("controller", "controller", params)
     ros.procs.node("sim", "sim", params)
@@ -45,7 +51,9 @@ def test_lockstep_matches_offline_reference(ros, name, delay):
     assert sorted(disp) == [k * T_ns for k in range(N + 1)], "every sample 0..N exactly once per stamp"
     got = np.array([disp[k * T_ns] + vel[k * T_ns] for k in range(N + 1)])
 
-    ref = simulate_sampled(p, n_periods=N).state
+    ref = simulate_sampled(p, state0=state0, n_periods=N).state
+    if state0 is not None:
+        assert np.array_equal(got[0], state0)  # sample 0 is the given state
     scale = np.abs(ref).max(axis=0)
     err = np.abs(got - ref).max(axis=0) / scale
     assert np.all(err <= 1e-12), f"relative deviation per component {err}"

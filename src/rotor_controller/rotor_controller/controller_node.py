@@ -159,7 +159,9 @@ class ControllerNode(Node):
 
         report = stability(candidate)
         if not report.stable:
-            return "refused, the linearised loop would be unstable: " + "; ".join(report.reasons)
+            old, new = self.params.flat(), candidate.flat()
+            changed = ", ".join(k for k in new if new[k] != old[k]) or "the change"
+            return f"{changed}: refused, the linearised loop would be unstable: " + "; ".join(report.reasons)
         self.params = candidate
         self.G = law_vector(candidate)
         self.opt.update(opts)

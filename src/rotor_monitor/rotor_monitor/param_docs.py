@@ -26,7 +26,7 @@ NODES = (
     ("rotor_monitor", "monitor_node", "rotor_monitor", "rotor_monitor.monitor_node"),
 )
 
-_ROS_TYPE = {bool: "bool", int: "integer", float: "double", str: "string"}
+_ROS_TYPE = {bool: "bool", int: "integer", float: "double", str: "string", list: "double[]"}
 
 HEADER = f"""# Parameters
 

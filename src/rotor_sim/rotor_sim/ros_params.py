@@ -8,6 +8,7 @@ Node options are declared with :func:`declare_options` from a small table of the
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -78,6 +79,8 @@ class Option:
     def check(self, value) -> str | None:
         """None when ``value`` is acceptable, else the reason."""
         want = type(self.default)
+        if want is list:  # a fixed-length vector of finite numbers (rclpy gives array.array)
+            return self._check_vector(value)
         if want is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if type(value) is not want:
@@ -87,6 +90,19 @@ class Option:
             return f"{self.name}: got {value!r}; accepted: {self.accepted()}"
         if self.lo is not None and not (self.lo <= value <= self.hi):
             return f"{self.name}: {value!r} is out of range; accepted: {self.accepted()}"
+        return None
+
+
+    def _check_vector(self, value) -> str | None:
+        n = len(self.default)
+        try:
+            vec = [float(v) for v in value] if not isinstance(value, (str, bytes, bool)) else None
+        except (TypeError, ValueError):
+            vec = None
+        if vec is None or len(vec) != n or not all(math.isfinite(v) for v in vec):
+            return f"{self.name}: expected {n} finite numbers ({self.unit}), got {value!r}"
+        if self.lo is not None and not all(self.lo <= v <= self.hi for v in vec):
+            return f"{self.name}: {vec!r} is out of range; accepted: each in {self.accepted()}"
         return None
 
 
@@ -101,7 +117,7 @@ def declare_options(node: Node, options: Iterable[Option]) -> dict[str, Any]:
         reason = o.check(value)
         if reason:
             raise ParameterError(reason)
-        out[o.name] = value
+        out[o.name] = [float(v) for v in value] if kind is list else value
     return out
 
 

@@ -49,6 +49,9 @@ OPTIONS = (
            "missed and skipped) instead of caught up at the pace of the loop", 1, 1000000),
     Option("run_up_s", 0.0, "s", "start at rest and run up to rotor.spin_speed_rad_s in this simulated time "
            "(0 = start at speed)", 0.0, 1e6),
+    Option("initial_state", [0.0, 0.0, 0.0, 0.0], "m, m, m/s, m/s", "state at t = 0: disk displacement x, y "
+           "from the bearing centre and its velocity (start on a chosen orbit: coexisting orbits, jumps)",
+           -1.0, 1.0),
     Option("unbounded_rho", 10.0, "1", "r/c0 beyond which the motion is declared unbounded and stopped", 1.0, 1e6),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     Option("lockstep_resend_s", 0.5, "s", "republish a sample not answered within this wall time (lockstep, "
@@ -66,7 +69,8 @@ class SimNode(Node):
         self.params = declare_twin_params(self)
         self.opt = declare_options(self, OPTIONS)
         run_up = self.opt["run_up_s"] > 0
-        self.engine = SimEngine(self.params, unbounded_rho=self.opt["unbounded_rho"], omega0=0.0 if run_up else None)
+        self.engine = SimEngine(self.params, state0=self.opt["initial_state"], unbounded_rho=self.opt["unbounded_rho"],
+                                omega0=0.0 if run_up else None)
         self.engine.warmup()
         if run_up:
             self.engine.set_spin(self.params.rotor.spin_speed_rad_s,
@@ -223,7 +227,7 @@ class SimNode(Node):
 
     def apply_changes(self, candidate, opts):
         for key in ("lockstep", "qos_depth", "stats_file", "real_time_factor", "lockstep_resend_s",
-                    "answer_wait_periods", "wait_subscribers", "unbounded_rho"):
+                    "answer_wait_periods", "wait_subscribers", "unbounded_rho", "initial_state"):
             if key in opts:
                 return f"{key}: cannot change while running"
         try:
