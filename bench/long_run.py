@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Long run of the whole twin (issue 6): memory growth and lost messages over tens of minutes.
 
-    .venv/bin/python bench/bench_long_run.py --lockstep --duration 1800   # 30 min simulated, ≈ 35 min wall
-    .venv/bin/python bench/bench_long_run.py --duration 600               # 10 min in real time
+Not part of ``make bench`` (it takes as long as it runs).
+
+    .venv/bin/python bench/long_run.py --lockstep --duration 1800   # 30 min simulated, ≈ 35 min wall
+    .venv/bin/python bench/long_run.py --duration 600               # 10 min in real time
 
 Runs ``rotor-twin run`` (three node processes, recording to a bag and a .rrd, the default
 preset) in a temporary directory and samples the resident memory (RSS) of each node every
