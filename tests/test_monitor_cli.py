@@ -16,7 +16,8 @@ from rotor_monitor.monitor_cli import main
 
 WINDOW_KEYS = {"t_start", "t_end", "class", "period", "confidence", "reason", "evidence"}
 EVIDENCE_KEYS = {"n_revolutions", "section_kind", "n_section_points", "section_points", "cluster_count",
-                 "return_distance", "long_return_distance", "return_distances", "zero_one_K", "broadband",
+                 "return_distance", "long_return_distance", "return_distances", "return_tolerance", "point_error",
+                 "zero_one_K", "broadband",
                  "spectrum", "scale_m", "envelope_m", "envelope_trend", "rub_fraction", "rho_max",
                  "settles_to_period", "section_period"}
 

@@ -162,6 +162,7 @@ class Evidence:
             "cluster_count": self.cluster_count, "return_distance": fin(self.return_distance),
             "long_return_distance": fin(self.long_return_distance),
             "return_distances": [fin(d) for d in self.return_distances],
+            "return_tolerance": fin(self.return_tolerance), "point_error": fin(self.point_error),
             "zero_one_K": fin(self.zero_one_K), "broadband": self.broadband,
             "spectrum": self.spectrum.to_dict(), "scale_m": self.scale_m,
             "envelope_m": self.envelope_m, "envelope_trend": self.envelope_trend,
