@@ -29,6 +29,8 @@ OPTIONS = (
     Option("velocity_source", "measured", "", "measured: /rotor/velocity; filtered_derivative: differentiate "
            "/rotor/displacement through a first-order filter", choices=("measured", "filtered_derivative")),
     Option("derivative_cutoff_hz", 200.0, "Hz", "cut-off of the derivative filter", 0.1, 1e6),
+    Option("output_qos_depth", 1000, "1", "history depth of /amb/coil_currents (reliable QoS): how far a "
+           "recording monitor may lag before it loses answers", 1, 1000000),
     Option("qos_depth", 10, "1", "history depth of the input topics (reliable QoS): samples queued while an "
            "answer is computed are answered in turn (the simulator applies each by its stamp and ignores "
            "stale ones); 1 = answer only the newest sample", 1, 100000),
@@ -56,7 +58,7 @@ class ControllerNode(Node):
         self.warn = KindThrottle(self.get_logger())
         self.dropped = 0
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        out_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a lagging recorder keeps all
+        out_qos = QoSProfile(depth=self.opt["output_qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         self.pub = self.create_publisher(JointState, "/amb/coil_currents", out_qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", out_qos)
         self.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
@@ -154,8 +156,9 @@ class ControllerNode(Node):
         self.answered += 1
 
     def apply_changes(self, candidate, opts):
-        if "qos_depth" in opts:
-            return "qos_depth: cannot change while running"
+        for key in ("qos_depth", "output_qos_depth"):
+            if key in opts:
+                return f"{key}: cannot change while running"
 
         report = stability(candidate)
         if not report.stable:

@@ -51,6 +51,7 @@ def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_u
         monitor["record_dir"] = str(out / BAG_DIR)
         if lockstep:  # the loop does not wait for the monitor: give it 10 s of history to catch up from
             sim["qos_depth"] = monitor["qos_depth"] = 10000
+            return {"rotor_sim": sim, "rotor_monitor": monitor, "rotor_controller": {"output_qos_depth": 10000}}
     return {"rotor_sim": sim, "rotor_monitor": monitor}
 
 
