@@ -17,7 +17,7 @@ OPTIONS = (
            "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES),
     Option("speed_ramp_rad_s2", 0.0, "rad/s^2", "rate at which spin-speed changes are approached (0 = at once)",
            0.0, 1e7),
-    Option("answer_wait_periods", 5.0, "1", "real time: how long a due tick waits for the answer it applies, "
+    Option("answer_wait_periods", 20.0, "1", "real time: how long a due tick waits for the answer it applies, "
            "in periods after the later of its due time and the publication of the sample answered; then it "
            "holds the newest answer (counted as a late answer). 0 = never wait", 0.0, 100.0),
     Option("max_backlog_periods", 200, "1", "real time: a backlog longer than this is dropped (counted as "
