@@ -42,8 +42,10 @@ def console_scripts(pkg: str) -> set[str]:
 
 
 def node_options(pkg: str, exe: str) -> set[str]:
-    src = (REPO / "src" / pkg / pkg / f"{exe}.py").read_text()
-    return set(re.findall(r'Option\("(\w+)"', src))
+    """The options the executable's module declares (its OPTIONS table)."""
+    import importlib
+
+    return {o.name for o in importlib.import_module(f"{pkg}.{exe}").OPTIONS}
 
 
 def test_base_image_and_copied_paths_exist():

@@ -58,7 +58,7 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
         "rotor_sim": {"lockstep": True, "wait_subscribers": 3},
         "rotor_controller": {"stale_after_s": STALE_AFTER_S},
         "rotor_monitor": {"stale_after_s": STALE_AFTER_S, "record_dir": str(bag), "rerun": "off",
-                          "window_rev": 32.0, "hop_rev": 8.0}})
+                          "window_rev": 32.0, "hop_rev": 8.0, "summary_period_s": 0.2}})
     rec = ros.recorder({"/diagnostics": DiagnosticArray, "/amb/coil_currents": JointState,
                         "/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped,
                         "/monitor/motion": DiagnosticArray})
@@ -125,6 +125,14 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
         assert text in ros.procs.log(node), ros.procs.log(node)
 
     # -- the recording went on through both runs ------------------------------------------
+    # stop once the monitor itself (its summary's newest stamp) has the new run up to N_RUN: on a
+    # loaded machine it can lag behind this test's recorder by seconds
+    def monitor_has_run2(r):
+        seen = [float(v.value) for a in r.get("/diagnostics")[n_diag:] for st in a.status
+                if st.name == "rotor_monitor: motion" for v in st.values if v.key == "last_sample_s"]
+        return bool(seen) and seen[-1] >= end_ns * 1e-9
+
+    assert rec.wait_for(monitor_has_run2, 60, poll=0.2), "the monitor did not get the new run's samples"
     ros.procs.kill("sim2", signal.SIGINT)  # the simulator first: it waits for its readers' acks
     assert rec.drained("/rotor/displacement")
     ros.procs.stop_all()

@@ -21,24 +21,19 @@ from .ros_params import Option
 
 
 class _StopSignals:
-    """SIGINT and SIGTERM handlers: held while the node is built, then KeyboardInterrupt."""
+    """SIGINT and SIGTERM handlers that only take note: the spin loop checks between slices.
+
+    A handler never raises into a callback (an exception thrown through the C++ events executor
+    is not a KeyboardInterrupt any more), and a signal that came while the node was being built
+    is kept until the node is up."""
 
     def __init__(self):
         self.pending: list[int] = []
-        self.armed = False
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
 
     def _on_signal(self, signum, _frame):
-        if not self.armed:
-            self.pending.append(signum)
-            return
-        raise KeyboardInterrupt
-
-    def arm(self) -> None:
-        self.armed = True
-        if self.pending:
-            raise KeyboardInterrupt
+        self.pending.append(signum)
 
 
 def usage(prog: str, doc: str, options: Iterable[Option]) -> str:
@@ -64,9 +59,9 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
     if "-h" in own or "--help" in own:
         print(usage(prog, doc, options))
         return 0
-    # SIGINT/SIGTERM are ours, not rclpy's: one that comes while the node is being built waits
-    # until it is up (a node that opened files in its constructor then still finishes them on the
-    # way out); afterwards either one stops the spin loop below, within one slice
+    # SIGINT/SIGTERM are ours, not rclpy's: they end the spin loop below within one slice; one that
+    # comes while the node is being built waits until it is up (a node that opened files in its
+    # constructor then still finishes them on the way out), and a second one cannot cut on_exit short
     stop = _StopSignals()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -83,9 +78,8 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
     code = 0
     finished = getattr(node, "finished", None) or Future()
     try:
-        stop.arm()  # a signal that came during start-up lands here
-        # short slices so that SIGINT/SIGTERM are handled promptly by every executor kind
-        while rclpy.ok() and not finished.done():
+        # short slices: a SIGINT/SIGTERM (also one that came during start-up) ends the loop promptly
+        while rclpy.ok() and not finished.done() and not stop.pending:
             executor.spin_until_future_complete(finished, timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -94,7 +88,6 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
             code = 1
             raise
     finally:
-        stop.armed = False  # a second signal must not cut the files short
         on_exit = getattr(node, "on_exit", None)
         if on_exit is not None:
             on_exit()
