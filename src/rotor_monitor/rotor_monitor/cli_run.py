@@ -49,6 +49,7 @@ def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_u
            "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json")}
     if record:
         monitor["record_dir"] = str(out / BAG_DIR)
+        sim["wait_answer_readers"] = 2  # this simulator and the recording monitor: no answer goes unrecorded
         if lockstep:  # the loop does not wait for the monitor: give it 10 s of history to catch up from
             sim["qos_depth"] = monitor["qos_depth"] = 10000
             return {"rotor_sim": sim, "rotor_monitor": monitor, "rotor_controller": {"output_qos_depth": 10000}}

@@ -188,7 +188,8 @@ class SimNode(Node):
         if not self.started:
             n = self.opt["wait_subscribers"]
             if (min(self.pub_disp.get_subscription_count(), self.pub_vel.get_subscription_count()) >= n
-                    and self.count_publishers("/amb/coil_currents") >= 1):
+                    and self.count_publishers("/amb/coil_currents") >= 1
+                    and self.count_subscribers("/amb/coil_currents") >= self.opt["wait_answer_readers"]):
                 self.started = True
                 self.publish_sample()
         elif (self.opt["lockstep"] or self.ticks.wall0 is None) and not self.engine.unbounded and \
@@ -197,7 +198,8 @@ class SimNode(Node):
 
     def apply_changes(self, candidate, opts):
         for key in ("lockstep", "qos_depth", "stats_file", "real_time_factor", "lockstep_resend_s",
-                    "answer_wait_periods", "wait_subscribers", "unbounded_rho", "initial_state"):
+                    "answer_wait_periods", "wait_subscribers", "wait_answer_readers", "unbounded_rho",
+                    "initial_state"):
             if key in opts:
                 return f"{key}: cannot change while running"
         try:

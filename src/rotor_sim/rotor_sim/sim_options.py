@@ -33,6 +33,8 @@ OPTIONS = (
            "and sample 0 in real time)", 0.01, 3600.0),
     Option("wait_subscribers", 1, "1", "start once this many nodes subscribe to /rotor/displacement and "
            "/rotor/velocity (the controller, and the monitor) and a controller publishes currents", 0, 100),
+    Option("wait_answer_readers", 0, "1", "also wait until this many nodes subscribe to /amb/coil_currents (this "
+           "simulator counts: 2 with a recording monitor, so that the bag holds the first answers too)", 0, 100),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )
 LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})
