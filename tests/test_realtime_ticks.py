@@ -67,7 +67,7 @@ def test_no_wait_for_an_answer_that_will_not_come_or_after_the_watchdog():
 def test_due_count_and_backlog_drop():
     t = ticks()
     assert t.due(10.0 + 3.5 * T) == 3
-    t.drop_backlog(0, 30)
+    t.drop_backlog(30)
     assert t.due(10.0 + 31.5 * T) == 2  # 29 periods of wall time skipped
 
 

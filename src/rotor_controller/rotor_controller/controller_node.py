@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
@@ -22,8 +21,8 @@ from rotor_sim.ros_params import Option, declare_options, declare_twin_params, o
 from sensor_msgs.msg import JointState
 
 from .derivative_filter import FilteredDerivative
+from .input_health import InputHealth
 from .pd_law import law_vector, pole_currents
-from .stale_watch import SampleClock, StaleWatch
 
 OPTIONS = (
     Option("velocity_source", "measured", "", "measured: /rotor/velocity; filtered_derivative: differentiate "
@@ -65,10 +64,10 @@ class ControllerNode(Node):
         self.create_subscription(Vector3Stamped, "/rotor/velocity", self.on_velocity, qos)
         on_set_validator(self, OPTIONS, lambda: self.params, LIVE, self.apply_changes)
         self.create_timer(1.0, self.publish_diagnostics)
-        self.watch = StaleWatch(self.opt["stale_after_s"])
-        self.clock = SampleClock()  # displacement stamps: an older one is a restarted simulator
         self.resets = 0
-        self.create_timer(0.1, self.check_stale)
+        self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], self._input_topics, self.new_run,
+                                 lambda: {"resets": self.resets})
+        self.create_timer(0.1, self.input.check)
         report = stability(self.params)
         if not report.stable:
             self.get_logger().error("linearised loop is unstable: " + "; ".join(report.reasons))
@@ -83,7 +82,7 @@ class ControllerNode(Node):
         if not (math.isfinite(x) and math.isfinite(y)):
             return self._bad("/rotor/displacement", f"non-finite x={x}, y={y}")
         k = ns_from_stamp(msg.header.stamp)
-        self.alive(k)
+        self.input.sample(k)
         if self.opt["velocity_source"] == "filtered_derivative":
             vx, vy = self.filters[0].update(x), self.filters[1].update(y)
             return self.answer(msg.header.stamp, x, y, vx, vy)
@@ -100,51 +99,25 @@ class ControllerNode(Node):
         if self.opt["velocity_source"] != "measured":
             return
         k = ns_from_stamp(msg.header.stamp)
-        self.alive()
+        self.input.sample()
         if k in self.pending:
             stamp, x, y = self.pending.pop(k)
             return self.answer(stamp, x, y, vx, vy)
         self.velocity[k] = (vx, vy)
         self._trim()
 
-    # -- staleness -------------------------------------------------------------------------
-    def alive(self, k: int | None = None):
-        """An input sample arrived (``k``: a displacement stamp).  When simulated time went
-        backwards (a restarted simulator starts again at sample 0), what is kept per sample index
-        belongs to another run: drop it.  A silence alone is not a new run (a lockstep resend, a
-        replayed pause), so it keeps them."""
-        now = time.monotonic()
-        age = self.watch.age(now)
-        if self.watch.seen(now) == "recovered":
-            self.get_logger().info(f"input recovered: samples again after {age:.2f} s")
-            self.publish_input("OK", f"recovered: samples again after {age:.2f} s", age)
-        newest = self.clock.newest_ns
-        back = k is not None and self.clock.update(k)
-        if back:
-            self.pending.clear()
-            self.velocity.clear()
-            self.filters = [FilteredDerivative(self.params.control_period_s, self.opt["derivative_cutoff_hz"])
-                            for _ in range(2)]
-            self.resets += 1
-            self.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
-                                   f"{k * 1e-9:.4f} s (a new simulator run): pending samples dropped")
+    # -- input health ----------------------------------------------------------------------
+    def _input_topics(self) -> str:
+        return "/rotor/displacement" + (", /rotor/velocity" if self.opt["velocity_source"] == "measured" else "")
 
-    def check_stale(self):
-        if self.watch.check(time.monotonic()) == "stale":
-            text = self._stale_text()
-            self.get_logger().error(text)
-            self.publish_input("ERROR", text, self.watch.age(time.monotonic()))
-
-    def _stale_text(self) -> str:
-        topics = "/rotor/displacement" + (", /rotor/velocity" if self.opt["velocity_source"] == "measured" else "")
-        return f"stale input: no sample on {topics} for more than {self.opt['stale_after_s']:g} s"
-
-    def publish_input(self, level: str, text: str, age):
-        values = {"state": self.watch.state, "age_s": age if age is not None else "none",
-                  "stale_after_s": self.opt["stale_after_s"], "stale_count": self.watch.stale_count,
-                  "resets": self.resets}
-        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_controller: input",
-                                         "rotor_controller", level, text, values))
+    def new_run(self) -> str:
+        """A restarted simulator: what is kept per sample index belongs to the old run."""
+        self.pending.clear()
+        self.velocity.clear()
+        self.filters = [FilteredDerivative(self.params.control_period_s, self.opt["derivative_cutoff_hz"])
+                        for _ in range(2)]
+        self.resets += 1
+        return "pending samples dropped"
 
     def _trim(self):
         for d in (self.pending, self.velocity):
@@ -168,7 +141,7 @@ class ControllerNode(Node):
         self.params = candidate
         self.G = law_vector(candidate)
         self.opt.update(opts)
-        self.watch.stale_after_s = self.opt["stale_after_s"]
+        self.input.watch.stale_after_s = self.opt["stale_after_s"]
         if "derivative_cutoff_hz" in opts:
             self.filters = [FilteredDerivative(candidate.control_period_s, opts["derivative_cutoff_hz"])
                             for _ in range(2)]
@@ -183,8 +156,7 @@ class ControllerNode(Node):
         level = "WARN" if self.dropped else "OK"
         self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_controller: PD law",
                                          "rotor_controller", level, "running", values))
-        if self.watch.state == "stale":  # repeated while it lasts, like every status (logged once)
-            self.publish_input("ERROR", self._stale_text(), self.watch.age(time.monotonic()))
+        self.input.repeat()  # while stale, like every status (logged once)
 
 
 def main(args=None):

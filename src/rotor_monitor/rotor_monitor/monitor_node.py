@@ -16,7 +16,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rotor_controller.stale_watch import SampleClock, StaleWatch
+from rotor_controller.input_health import InputHealth
 from rotor_sim.ros_convert import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
 from rotor_sim.ros_main import run_node
 from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
@@ -69,14 +69,14 @@ class MonitorNode(Node):
         self.params = declare_twin_params(self)
         self.opt = declare_options(self, OPTIONS)
         self.summary = LoopSummary(self.params.amb.air_gap_m)
-        self.watch = StaleWatch(self.opt["stale_after_s"])
-        self.clock = SampleClock()  # displacement stamps: an older one is a restarted simulator
         self.period_ns = period_ns(self.params.controller.rate_hz)
         self.growth = GrowthWatch(self.opt["growth_block_periods"], self.opt["growth_window_blocks"],
                                   self.opt["growth_warn_rate"])
         self.last_report = time.monotonic()
         qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
+        self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], lambda: "/rotor/displacement",
+                                 self.restart_windows)
         self.outputs = Outputs(self, self.opt, self.params, period_ns(self.params.controller.rate_hz))  # bag, rerun
         # through the outputs' tap: a topic it records is not subscribed twice
         self.outputs.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
@@ -90,12 +90,12 @@ class MonitorNode(Node):
             self.outputs.create_subscription(JointState, "/rotor/shaft", self.on_shaft, qos)
         on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
         self.timer = self.create_timer(self.opt["summary_period_s"], self.report)
-        self.create_timer(0.1, self.check_stale)
+        self.create_timer(0.1, self.input.check)
 
     def on_displacement(self, msg: PointStamped):
         """Accumulate one sample."""
         k = ns_from_stamp(msg.header.stamp)
-        self.alive(k)
+        self.input.sample(k)
         self.summary.add(k * 1e-9, msg.point.x, msg.point.y)
         if self.growth.add(k // self.period_ns, math.hypot(msg.point.x, msg.point.y) / self.params.amb.air_gap_m):
             self.publish_growth(msg.header.stamp)
@@ -104,39 +104,24 @@ class MonitorNode(Node):
 
     def on_velocity(self, msg: Vector3Stamped):
         """Velocity samples: joined with their displacement for the classifier."""
-        self.alive()
+        self.input.sample()
         self.join("velocity", msg.header.stamp, (msg.vector.x, msg.vector.y))
 
     def on_shaft(self, msg: JointState):
         """Shaft phase of a sample, for the stroboscopic section."""
-        self.alive()
+        self.input.sample()
         if len(msg.position) == 1:
             self.join("shaft", msg.header.stamp, (msg.position[0],))
 
-    def alive(self, k: int | None = None):
-        """A sample arrived (``k``: a displacement stamp).  When simulated time went backwards (a
-        restarted simulator starts again at sample 0), the classifier's window, the growth watch
-        and the half-joined samples belong to another run: start them afresh.  A silence alone is
-        not a new run (a replay reproduces the pauses of the run).  The recording and the run's
-        totals go on."""
-        now = time.monotonic()
-        age = self.watch.age(now)
-        if self.watch.seen(now) == "recovered":
-            self.get_logger().info(f"input recovered: displacement again after {age:.2f} s")
-            self.publish_input("OK", f"recovered: /rotor/displacement again after {age:.2f} s", age)
-        newest = self.clock.newest_ns
-        back = k is not None and self.clock.update(k)
-        if back:
-            self.restart_windows()
-            self.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
-                                   f"{k * 1e-9:.4f} s (a new simulator run): classifier window restarted")
-
-    def restart_windows(self):
+    def restart_windows(self) -> str:
+        """A restarted simulator: the classifier's window, the growth watch and the half-joined
+        samples belong to the old run (the recording and the run's totals go on)."""
         self.growth.reset()
         if self.opt["classify"]:
             self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
                                        self.params.numerics.poincare_phase_rad)
             self.joiner = StampJoiner()
+        return "classifier window restarted"
 
     def publish_growth(self, stamp):
         """The growth watch changed state: WARN while the orbit grows exponentially, OK when it stops."""
@@ -152,20 +137,6 @@ class MonitorNode(Node):
             level, text = "OK", f"orbit no longer growing (x{g.rate_recent:.4f} per period)"
             self.get_logger().info(text)
         self.pub_diag.publish(diagnostic(stamp, "rotor_monitor: growth", "rotor_monitor", level, text, g.values()))
-
-    def check_stale(self):
-        if self.watch.check(time.monotonic()) == "stale":
-            self.get_logger().error(self._stale_text())
-            self.publish_input("ERROR", self._stale_text(), self.watch.age(time.monotonic()))
-
-    def _stale_text(self) -> str:
-        return f"stale input: no sample on /rotor/displacement for more than {self.opt['stale_after_s']:g} s"
-
-    def publish_input(self, level: str, text: str, age):
-        values = {"state": self.watch.state, "age_s": age if age is not None else "none",
-                  "stale_after_s": self.opt["stale_after_s"], "stale_count": self.watch.stale_count}
-        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_monitor: input", "rotor_monitor",
-                                         level, text, values))
 
     def join(self, part: str, stamp, values):
         if not self.opt["classify"]:
@@ -206,8 +177,8 @@ class MonitorNode(Node):
         now = time.monotonic()
         win = self.summary.window(now - self.last_report)
         self.last_report = now
-        if self.watch.state != "fresh":
-            level, text = "STALE", ("waiting for the simulator: no displacement yet" if self.watch.state == "waiting"
+        if self.input.state != "fresh":
+            level, text = "STALE", ("waiting for the simulator: no displacement yet" if self.input.state == "waiting"
                                     else "no displacement from the simulator")
         elif win["rub"]:
             level, text = "WARN", f"rub: peak r/c0 = {win['peak_rho']:.3f}"
@@ -215,14 +186,13 @@ class MonitorNode(Node):
             level, text = "OK", f"no rub: peak r/c0 = {win['peak_rho']:.3f}"
         self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_monitor: motion", "rotor_monitor",
                                          level, text, win))
-        if self.watch.state == "stale":  # repeated while it lasts, like the summary (logged once)
-            self.publish_input("ERROR", self._stale_text(), self.watch.age(now))
+        self.input.repeat()  # while stale, like the summary (logged once)
 
     def apply_changes(self, candidate, opts):
         if set(opts) - {"stale_after_s"}:
             return f"{', '.join(sorted(set(opts) - {'stale_after_s'}))}: cannot change while running"
         self.opt.update(opts)
-        self.watch.stale_after_s = self.opt["stale_after_s"]
+        self.input.watch.stale_after_s = self.opt["stale_after_s"]
         return None
 
     def on_exit(self):

@@ -81,7 +81,7 @@ class RealTimeTicks:
         """Wall time at which tick k (the one producing sample k + 1) is due."""
         return self.wall0 + (k + 1) * self.wall_period
 
-    def drop_backlog(self, k: int, behind: int) -> None:
+    def drop_backlog(self, behind: int) -> None:
         """Skip ``behind − 1`` periods of wall time instead of catching them up."""
         self.wall0 += (behind - 1) * self.wall_period
 

@@ -147,7 +147,7 @@ class SimNode(Node):
         if behind > self.opt["max_backlog_periods"]:
             # too late to catch up: drop the backlog (counted as missed) and re-anchor the clock
             self.stats.overrun(behind - 1)
-            self.ticks.drop_backlog(self.engine.k, behind)
+            self.ticks.drop_backlog(behind)
             due = self.engine.k + 1
         while self.engine.k < due and not self.finished.done() and not self.engine.unbounded:
             if self.since_current >= self.opt["watchdog_periods"] and not self.failsafe_on:
