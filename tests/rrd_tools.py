@@ -35,6 +35,13 @@ def stats_total_rows(path: Path) -> int:
     return int(re.search(r"^num_rows = ([\d ]+)$", res.stdout, re.M).group(1).replace(" ", ""))
 
 
+def chunks(path: Path) -> Counter:
+    """``{entity: chunks}`` over the chunks ``rerun rrd print`` lists."""
+    res = rerun_cli("rrd", "print", str(path))
+    assert res.returncode == 0, res.stderr
+    return Counter(m.group(2) for m in map(_CHUNK.match, res.stdout.splitlines()) if m)
+
+
 def rows(path: Path) -> Counter:
     """``{(entity, component): rows}`` summed over the chunks ``rerun rrd print`` lists."""
     res = rerun_cli("rrd", "print", str(path))

@@ -52,8 +52,33 @@ def test_saved_recording_verifies_and_has_a_row_per_sample(tmp_path):
         assert rows[key] == n, key
     assert rows[("/orbit/stator", "LineStrips2D:strips")] == 1  # static, logged once
     assert rows[("/rub/events", "TextLog:text")] == transitions == 20
-    assert rows[("/orbit/path", "LineStrips2D:strips")] == s.batches == rows[("/rho/air_gap", "Scalars:scalars")] / 2
+    assert rows[("/orbit/path", "LineStrips2D:strips")] == s.batches
+    # rows of the air-gap lines (a +c0/-c0 pair, and 1): the first and the last sample at least
+    assert rows[("/rho/air_gap", "Scalars:scalars")] == rows[("/displacement/air_gap", "Scalars:scalars")] \
+        == s.references >= 2
     assert s.rows["/displacement/x"] == n
+
+
+@pytest.mark.parametrize("mode_batch_s", [0.0, 0.25])
+def test_chunks_follow_the_batch_length(tmp_path, mode_batch_s):
+    """A .rrd sink keeps an index entry per chunk in memory until closed (module docstring), so
+    the chunk count must follow simulated time / batch, and the constant air-gap lines must not
+    add two chunks per batch: 20 s of data, batched 2 s (the save default) or 0.25 s."""
+    path = tmp_path / "twin.rrd"
+    s = rerun_stream.open_stream("save", C0, path=path, batch_s=mode_batch_s)
+    batch_s = mode_batch_s or rerun_stream.SAVE_BATCH_S
+    assert s.batch_s == batch_s
+    seconds = 20
+    synthetic(s, seconds * 1000)
+    s.close()
+    chunks = rrd_tools.chunks(path)
+    # 32 samples between two batch checks: a batch is at most 32 ms longer than batch_s; one more at close
+    expected = math.ceil(seconds / batch_s) + 1
+    assert expected * 0.8 <= chunks["/displacement/x"] <= expected, chunks
+    for entity in ("/displacement/y", "/rho/value", "/orbit/rotor", "/orbit/path", "/currents", "/rub/force"):
+        assert chunks[entity] == chunks["/displacement/x"], (entity, chunks)
+    # air gap: the first batch, then every REFERENCE_EVERY_S, and the last sample
+    assert chunks["/displacement/air_gap"] == chunks["/rho/air_gap"] <= seconds / rerun_stream.REFERENCE_EVERY_S + 2
 
 
 def test_blueprint_and_modes():

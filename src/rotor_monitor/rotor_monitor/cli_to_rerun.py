@@ -30,8 +30,8 @@ def bag_params(bag: str | Path) -> TwinParams:
         return TwinParams()
 
 
-def convert(bag: str | Path, out: str | Path, batch_s: float = 0.25) -> dict:
-    """Write ``out`` (.rrd) from ``bag``; returns the rows sent per entity."""
+def convert(bag: str | Path, out: str | Path, batch_s: float = 0.0) -> dict:
+    """Write ``out`` (.rrd) from ``bag`` (``batch_s`` as in :func:`.rerun_stream.open_stream`); rows per entity."""
     from rclpy.serialization import deserialize_message
 
     from .rerun_stream import open_stream

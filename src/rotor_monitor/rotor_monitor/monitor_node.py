@@ -48,6 +48,8 @@ OPTIONS = (
            "recording)"),
     Option("rerun_url", "", "", "connect mode: rerun+http://HOST:PORT/proxy; empty = the local viewer"),
     Option("rerun_port", 9876, "1", "serve mode: port of the gRPC server (bound to 127.0.0.1 only)", 1, 65535),
+    Option("rerun_batch_s", 0.0, "s", "simulated time per batch sent to Rerun; 0 = 2 s for save (a .rrd keeps an "
+           "index entry of every batch in memory until it is closed), 0.25 s for a viewer", 0.0, 60.0),
     Option("classify", True, "", "classify the motion live on sliding windows (/monitor/motion, /monitor/poincare)"),
     Option("window_rev", 128.0, "rev", "classification window, shaft revolutions (docs/CLASSIFIER.md)", 32.0, 100000.0),
     Option("hop_rev", 32.0, "rev", "revolutions between two classifications", 1.0, 100000.0),

@@ -5,8 +5,8 @@ k·T), so a live run, a replay and an offline conversion of a bag give the same 
 
 ==========================  ==============================================================
 ``/displacement/x``, ``/y``  x, y of the rotor centre [mm], one row per sample
-``/displacement/air_gap``    +c0 and -c0 [mm] (the stator), two rows per batch
-``/rho/value``               r/c0, one row per sample; ``/rho/air_gap`` = 1 (contact)
+``/displacement/air_gap``    +c0 and -c0 [mm] (the stator), at most every ``REFERENCE_EVERY_S``
+``/rho/value``               r/c0, one row per sample; ``/rho/air_gap`` = 1 (contact), likewise
 ``/orbit/stator``            the stator circle r = c0 [mm] (static, logged once)
 ``/orbit/path``              the orbit of each batch as one line strip [mm]
 ``/orbit/rotor``             the rotor centre [mm], one row per sample
@@ -18,6 +18,14 @@ k·T), so a live run, a replay and an offline conversion of a bag give the same 
 Samples are buffered and sent with ``send_columns`` once a batch covers ``batch_s`` of
 simulated time (or ``max_wait_s`` of wall time passed), a handful of calls per batch instead
 of one ``log`` per message at 1 kHz.
+
+Each ``send_columns`` call is one chunk, and a .rrd file sink keeps an index entry of every
+chunk in memory until the file is closed, for the footer that ``rerun rrd verify`` requires
+(measured with rerun-sdk 0.41: ≈ 0.5 KiB per chunk, 33 MiB over 30 minutes of 1 kHz data in
+0.25 s batches, against 5 MiB in 2 s batches and no growth without the footer). So ``save``
+batches 2 s of simulated time by default (``SAVE_BATCH_S``) and the live sinks 0.25 s, and the
+constant air-gap lines are sent only every ``REFERENCE_EVERY_S``: a long recording's memory
+stays flat (docs/BENCHMARKS.md, "Long runs").
 """
 
 from __future__ import annotations
@@ -43,6 +51,9 @@ TIMELINE = "sim_time"
 APP_ID = "rotor_twin"
 POLES = ("pole_1_pos_x", "pole_2_pos_y", "pole_3_neg_x", "pole_4_neg_y")
 MM = 1e3
+SAVE_BATCH_S = 2.0  # simulated time per batch for a .rrd file (few chunks: the footer index stays small)
+LIVE_BATCH_S = 0.25  # ... for a viewer (connect, serve, spawn): a lively display
+REFERENCE_EVERY_S = 5.0  # the air-gap lines are constant: a point pair this often draws them
 
 
 def blueprint(orbit_window_s: float = 0.5) -> rrb.Blueprint:
@@ -102,15 +113,18 @@ def _wait_port(port: int, timeout_s: float) -> bool:
 class RerunStream:
     """Buffers the twin's samples and sends them to a recording in batches."""
 
-    def __init__(self, rec: rr.RecordingStream, air_gap_m: float, batch_s: float = 0.25, max_wait_s: float = 0.5,
-                 server: subprocess.Popen | None = None):
+    def __init__(self, rec: rr.RecordingStream, air_gap_m: float, batch_s: float = LIVE_BATCH_S,
+                 max_wait_s: float | None = None, server: subprocess.Popen | None = None):
         self.rec = rec
         self.c0 = air_gap_m
         self.batch_s = batch_s
-        self.max_wait_s = max_wait_s
+        self.max_wait_s = max(0.5, batch_s) if max_wait_s is None else max_wait_s
         self.server = server
         self.rows: dict[str, int] = {}
         self.batches = 0
+        self.references = 0  # air-gap point pairs sent
+        self._reference_t: int | None = None  # the last air-gap point pair
+        self._last_t: int | None = None  # the last sample sent
         self.closed = False
         self._disp_t: list[int] = []
         self._x: list[float] = []
@@ -178,8 +192,8 @@ class RerunStream:
         self.rec.send_columns(entity, indexes=[_times(times)], columns=columns)
         self.rows[entity] = self.rows.get(entity, 0) + len(times)
 
-    def flush(self) -> None:
-        """Send everything buffered."""
+    def flush(self, final: bool = False) -> None:
+        """Send everything buffered (``final``: also close the air-gap lines at the last sample)."""
         self._last_send = time.monotonic()
         if self._disp_t:
             t = self._disp_t
@@ -188,11 +202,8 @@ class RerunStream:
             self._send("/displacement/x", t, rr.Scalars.columns(scalars=x))
             self._send("/displacement/y", t, rr.Scalars.columns(scalars=y))
             self._send("/rho/value", t, rr.Scalars.columns(scalars=np.hypot(x, y) / (self.c0 * MM)))
-            ends = [t[0], t[-1]]
-            c0 = self.c0 * MM
-            self._send("/displacement/air_gap", ends,
-                       rr.Scalars.columns(scalars=np.array([c0, -c0, c0, -c0])).partition([2, 2]))
-            self._send("/rho/air_gap", ends, rr.Scalars.columns(scalars=np.ones(2)))
+            self._reference(t[0], t[-1])
+            self._last_t = t[-1]
             self._send("/orbit/rotor", t, rr.Points2D.columns(positions=np.c_[x, y]))
             strip = np.c_[x, y]
             if self._last_xy is not None:
@@ -208,9 +219,27 @@ class RerunStream:
         if self._f_t:
             self._send("/rub/force", self._f_t, rr.Scalars.columns(scalars=np.asarray(self._f)))
             self._f_t, self._f = [], []
+        if final and self._last_t is not None and self._last_t != self._reference_t:
+            self._reference(self._last_t, self._last_t, final=True)
         if self._ev_t:
             self._send("/rub/events", self._ev_t, rr.TextLog.columns(text=self._ev, level=["WARN"] * len(self._ev)))
             self._ev_t, self._ev = [], []
+
+    def _reference(self, first: int, last: int, final: bool = False) -> None:
+        """The air-gap lines: a point pair at the first sample, then one every ``REFERENCE_EVERY_S``."""
+        if self._reference_t is None:
+            ends = [first, last] if last != first else [first]
+        elif final or last - self._reference_t >= REFERENCE_EVERY_S * 1e9:
+            ends = [last]
+        else:
+            return
+        c0 = self.c0 * MM
+        n = len(ends)
+        self._send("/displacement/air_gap", ends,
+                   rr.Scalars.columns(scalars=np.tile([c0, -c0], n)).partition([2] * n))
+        self._send("/rho/air_gap", ends, rr.Scalars.columns(scalars=np.ones(n)))
+        self._reference_t = last
+        self.references += n
 
     def close(self) -> None:
         """Send the rest, finish the sink (the .rrd footer), stop a server started for ``serve``."""
@@ -218,7 +247,7 @@ class RerunStream:
             return
         self.closed = True
         try:
-            self.flush()
+            self.flush(final=True)
             self.rec.flush(timeout_sec=10.0)
         finally:
             self.rec.disconnect()
@@ -242,9 +271,10 @@ def stop_server(proc: subprocess.Popen) -> None:
 
 
 def open_stream(mode: str, air_gap_m: float, *, path: str | Path | None = None, url: str = "",
-                port: int = 9876, recording_id: str | None = None, batch_s: float = 0.25) -> RerunStream | None:
+                port: int = 9876, recording_id: str | None = None, batch_s: float = 0.0) -> RerunStream | None:
     """A :class:`RerunStream` on the sink ``mode`` (``off`` gives None).
 
+    ``batch_s``: simulated time per batch; 0 = ``SAVE_BATCH_S`` for ``save``, else ``LIVE_BATCH_S``.
     ``save`` writes ``path`` (.rrd); ``connect`` streams to ``url`` (default the local viewer);
     ``spawn`` starts a viewer (needs a display); ``serve`` starts a gRPC server bound to
     127.0.0.1:``port`` only (the SDK's own server would listen on every interface) and streams
@@ -277,4 +307,6 @@ def open_stream(mode: str, air_gap_m: float, *, path: str | Path | None = None, 
             stop_server(server)
             raise RuntimeError(f"rerun serve: could not serve on 127.0.0.1:{port} (port in use?)")
         rec.connect_grpc(f"rerun+http://127.0.0.1:{port}/proxy", default_blueprint=bp)
+    if batch_s <= 0.0:
+        batch_s = SAVE_BATCH_S if mode == "save" else LIVE_BATCH_S
     return RerunStream(rec, air_gap_m, batch_s=batch_s, server=server)

@@ -158,7 +158,7 @@ class Outputs:
 
             try:
                 self.rerun = open_stream(mode, params.amb.air_gap_m, path=path, url=opt["rerun_url"],
-                                         port=opt["rerun_port"])
+                                         port=opt["rerun_port"], batch_s=opt["rerun_batch_s"])
             except (RuntimeError, ValueError, OSError) as exc:
                 self.log.error(f"rerun {mode}: {exc}; not streaming to rerun")
         raw = {}
