@@ -106,8 +106,9 @@ def main(argv=None) -> int:
         m = np.array([s[1] for s in series])
         after = m[t >= min(a.warmup, 0.5 * t[-1])]
         base = float(np.median(after[: max(1, len(after) // 10)]))
+        tenths = [float(m[min(len(m) - 1, int(np.searchsorted(t, f * t[-1])))]) for f in np.linspace(0, 1, 11)]
         figures["rss"][name] = {"after_warmup_mib": base, "end_mib": float(m[-1]), "max_mib": float(m.max()),
-                                "growth_pct": 100.0 * (m[-1] - base) / base}
+                                "growth_pct": 100.0 * (m[-1] - base) / base, "at_tenths_of_wall_mib": tenths}
     rec = summary["monitor"].get("recording") or {}
     figures["recording"] = {t: {k: e.get(k) for k in ("received", "recorded", "missing", "dropped") if k in e}
                             for t, e in (rec.get("topics") or {}).items()}
@@ -119,6 +120,8 @@ def main(argv=None) -> int:
     for name, f in figures["rss"].items():
         print(f"  {name:18s} RSS after warm-up {f['after_warmup_mib']:.1f} MiB, end {f['end_mib']:.1f} MiB, "
               f"max {f['max_mib']:.1f} MiB: growth {f['growth_pct']:+.1f} % (target < 10 %)")
+        print(f"  {'':18s} at 0, 10 %, ..., 100 % of the wall time: "
+              + " ".join(f"{v:.0f}" for v in f["at_tenths_of_wall_mib"]) + " MiB")
     for topic, f in figures["bag"].items():
         print(f"  bag {topic:22s} {f['samples']} samples, {f['holes']} holes")
     print(f"  recording summary: {json.dumps(figures['recording'])}")

@@ -290,6 +290,20 @@ def test_sample_sequence_counts_missing_and_duplicates():
     assert late.missing == 10  # the simulator starts at k = 0: a late start is a loss
 
 
+def test_sample_sequence_starts_a_new_run_when_the_simulator_restarts():
+    """A restarted simulator sends k = 0, 1, ... again: a new run, not duplicates; the newest
+    sample again (a lockstep resend) stays a duplicate; missing samples are summed over runs."""
+    s = SampleSequence(T)
+    for k in [0, 1, 2, 3, 3, 5]:  # run 1: 4 missing, 3 resent
+        s.add(k * T)
+    for k in [0, 1, 2, 4]:  # run 2 (its sample 3 lost)
+        s.add(k * T)
+    assert (s.runs, s.duplicates, s.missing, s.unique, s.first_k, s.last_k) == (2, 1, 2, 4, 0, 4)
+    assert s.summary()["unique_samples"] == 9
+    s.add(1 * T)  # an older sample again: a third run that lost its sample 0
+    assert (s.runs, s.missing) == (3, 3)
+
+
 def test_stamp_is_read_from_the_cdr_bytes():
     for k in (0, 1, 999, 123456789):
         for msg in sample_msgs(k).values():

@@ -44,3 +44,21 @@ def test_live_pd_preset_is_periodic_one_without_rub():
     _, results = feed(preset("pd"))
     assert all(r.cls == "periodic" and r.period == 1 for _, r, _, _ in results[1:])
     assert all(r.evidence.rub_fraction == 0 for _, r, _, _ in results)
+
+
+def test_class_history_counts_every_window_and_keeps_only_the_newest_changes():
+    """A run that flips class every window (the edge of chaos) for hours must not grow the
+    monitor: the history keeps the newest 50 changes and counts them all."""
+    from types import SimpleNamespace
+
+    from rotor_monitor.live_classifier import ClassHistory
+
+    h = ClassHistory()
+    for i in range(1000):
+        res = SimpleNamespace(t_end=float(i), cls="periodic" if i % 2 else "chaotic", period=1 if i % 2 else None,
+                              confidence=0.9)
+        assert h.add(res)  # every window is a change
+    s = h.summary()
+    assert s["changes_total"] == 1000 and len(s["changes"]) == 50 and s["changes"][-1]["t_s"] == 999.0
+    assert s["window_counts"] == {"periodic-1": 500, "chaotic": 500}
+    assert not h.add(SimpleNamespace(t_end=1000.0, cls="periodic", period=1, confidence=0.8))  # the same as the last

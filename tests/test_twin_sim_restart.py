@@ -11,6 +11,7 @@ recording: the bag holds both runs.
 
 from __future__ import annotations
 
+import json
 import signal
 import time
 
@@ -19,6 +20,7 @@ from bag_fixtures import read_with_rosbags
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from ros_harness import write_params
+from rotor_monitor.bag_recovery import bag_metadata
 from rotor_sim.presets import preset
 from rotor_sim.ros_convert import ns_from_stamp
 from sensor_msgs.msg import JointState
@@ -146,4 +148,9 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     assert len(stamps) - back[0] >= N_RUN, "the bag stops short in the second run"
     log_times = [t for t, _ in msgs["/rotor/displacement"]]
     assert log_times == sorted(log_times)  # log time (receive time) keeps going forward
+    # the monitor's counts: two runs, the second run's samples not taken for duplicates of the first's
+    counted = json.loads(bag_metadata(bag)["custom_data"]["rotor_twin.recording"])["topics"]["/rotor/displacement"]
+    assert counted["runs"] == 2 and counted["received"] == len(stamps), counted
+    assert counted["unique_samples"] == len(set(stamps[:back[0]])) + len(set(stamps[back[0]:])), counted
+    assert counted["unique_samples"] + counted["duplicates"] == len(stamps), counted
     print(f"stale reported after {delays} s; {len(common)} answers of the two runs compared")

@@ -92,7 +92,8 @@ class ClassHistory:
 
     def __init__(self):
         self.counts: dict[str, int] = {}
-        self.changes: list[dict] = []
+        self.changes: deque[dict] = deque(maxlen=50)  # the newest changes (a long run must not grow)
+        self.n_changes = 0
         self.last: WindowResult | None = None
 
     def add(self, res: WindowResult) -> bool:
@@ -101,6 +102,7 @@ class ClassHistory:
         self.counts[key] = self.counts.get(key, 0) + 1
         changed = self.last is None or (self.last.cls, self.last.period) != (res.cls, res.period)
         if changed:
+            self.n_changes += 1
             self.changes.append({"t_s": res.t_end, "class": res.cls, "period": res.period,
                                  "confidence": res.confidence})
         self.last = res
@@ -110,4 +112,4 @@ class ClassHistory:
         last = self.last
         return {"last_class": last.cls if last else None, "last_period": last.period if last else None,
                 "last_confidence": last.confidence if last else None, "window_counts": self.counts,
-                "changes": self.changes[-50:]}
+                "changes": list(self.changes), "changes_total": self.n_changes}

@@ -17,8 +17,10 @@ class LoopSummary:
         self._win_n = 0
         self._win_peak = 0.0
         self._win_rub = False
-        self.first_t = None
+        self.first_t = None  # of the current run
         self.last_t = None
+        self.runs = 0
+        self._earlier_sim_time_s = 0.0  # simulated time of the runs before a restart
 
     def add(self, t: float, x: float, y: float) -> None:
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -32,7 +34,11 @@ class LoopSummary:
         if rho > 1.0:
             self.rub_samples += 1
             self._win_rub = True
-        self.first_t = t if self.first_t is None else self.first_t
+        if self.first_t is None or t < self.last_t:  # the first sample, or time went back: a new run
+            if self.first_t is not None:
+                self._earlier_sim_time_s += self.last_t - self.first_t
+            self.first_t = t
+            self.runs += 1
         self.last_t = t
 
     def window(self, wall_s: float) -> dict:
@@ -46,4 +52,5 @@ class LoopSummary:
         return {"samples": self.total, "peak_rho": self.peak_rho, "rub": self.rub_samples > 0,
                 "rub_fraction": self.rub_samples / self.total if self.total else 0.0,
                 "non_finite_samples": self.bad,
-                "sim_time_s": (self.last_t - self.first_t) if self.total else 0.0}
+                "sim_time_s": self._earlier_sim_time_s + (self.last_t - self.first_t) if self.total else 0.0,
+                "simulator_runs": self.runs}

@@ -47,7 +47,11 @@ def stamp_ns(data: bytes) -> int:
 
 
 class SampleSequence:
-    """Which samples k (stamps k·T) arrived on one topic; a bit per sample."""
+    """Which samples k (stamps k·T) arrived on one topic; a bit per sample.
+
+    A sample that arrived before and is older than the newest one starts a new run: a restarted
+    simulator counts again from k = 0 (a lockstep resend is the newest sample again, a
+    duplicate).  Missing samples are counted per run and summed."""
 
     def __init__(self, period_ns: int):
         self.period_ns = period_ns
@@ -55,8 +59,11 @@ class SampleSequence:
         self.unique = 0
         self.duplicates = 0
         self.off_grid = 0
-        self.first_k: int | None = None
+        self.first_k: int | None = None  # of the current run
         self.last_k: int | None = None
+        self.runs = 1
+        self._earlier_unique = 0
+        self._earlier_missing = 0
 
     def add(self, stamp: int) -> None:
         k, rem = divmod(stamp, self.period_ns)
@@ -64,24 +71,40 @@ class SampleSequence:
             self.off_grid += 1
             return
         byte, bit = divmod(k, 8)
+        if byte < len(self.bits) and self.bits[byte] >> bit & 1:
+            if k == self.last_k:
+                self.duplicates += 1
+                return
+            self._new_run()
         if byte >= len(self.bits):
             self.bits.extend(bytes(max(byte + 1 - len(self.bits), len(self.bits))))
-        if self.bits[byte] >> bit & 1:
-            self.duplicates += 1
-            return
         self.bits[byte] |= 1 << bit
         self.unique += 1
         self.first_k = k if self.first_k is None else min(self.first_k, k)
         self.last_k = k if self.last_k is None else max(self.last_k, k)
 
+    def _new_run(self) -> None:
+        self._earlier_unique += self.unique
+        self._earlier_missing += self.missing_in_run
+        self.runs += 1
+        self.bits = bytearray()
+        self.unique = 0
+        self.first_k = self.last_k = None
+
     @property
-    def missing(self) -> int:
-        """Samples 0..last_k that never arrived (a late start counts: the sim starts at k = 0)."""
+    def missing_in_run(self) -> int:
+        """Samples 0..last_k of the current run that never arrived (a late start counts: the sim starts at 0)."""
         return 0 if self.last_k is None else self.last_k + 1 - self.unique
 
+    @property
+    def missing(self) -> int:
+        """Missing samples over all runs."""
+        return self._earlier_missing + self.missing_in_run
+
     def summary(self) -> dict:
-        return {"unique_samples": self.unique, "first_k": self.first_k, "last_k": self.last_k,
-                "missing": self.missing, "duplicates": self.duplicates, "off_grid": self.off_grid}
+        return {"unique_samples": self._earlier_unique + self.unique, "first_k": self.first_k,
+                "last_k": self.last_k, "missing": self.missing, "duplicates": self.duplicates,
+                "off_grid": self.off_grid, "runs": self.runs}
 
 
 class TopicRecorder:
@@ -156,9 +179,11 @@ class TopicRecorder:
         s = self.summary()
         parts = [f"{t} {n}" for t, n in s["missing"].items() if n]
         dup = sum(q.duplicates for q in self.sequences.values())
+        runs = max((q.runs for q in self.sequences.values()), default=1)
         behind = [f"{t} {e['behind_newest']}" for t, e in s["topics"].items() if (e.get("behind_newest") or 0) > 1]
         return (f"received {s['received']} messages on {len(self.types)} topics; missing samples: "
                 f"{', '.join(parts) if parts else 'none'}; duplicates {dup}"
+                + (f"; {runs} runs of the simulator (it restarted)" if runs > 1 else "")
                 + (f"; ending short of sample {s['newest_k']}: {', '.join(behind)}" if behind else ""))
 
     def close(self, extra: Mapping[str, str] | None = None) -> None:

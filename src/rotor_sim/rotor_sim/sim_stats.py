@@ -55,14 +55,14 @@ class SimStats:
         i = k % RING
         return self._sent_k[i] == k and np.isfinite(self._sent[i]) and now - self._published[i] > timeout
 
-    def tick_at(self, now: float, backlog: int, late_s: float | None = None) -> None:
+    def tick_at(self, now: float, backlog: int, late_s: float) -> None:
         """A real-time tick runs at ``now``, ``late_s`` after its due time, with ``backlog`` ticks
         due (1 = on time)."""
         if self._t0 is None:
             self._t0 = now
         if backlog > 1:
             self.missed += 1
-        self.lateness.append((backlog - 1) * self.period_s if late_s is None else late_s)
+        self.lateness.append(late_s)
         self.ticks_run += 1
         self._t_last = now
 
