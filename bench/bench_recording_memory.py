@@ -83,7 +83,7 @@ def child(batch_s: float, reference_every_s: float, footer: bool, minutes: int, 
         rss.append(rss_mib())
     wall = time.perf_counter() - t0
     stream.close()
-    return {"rss_mib": rss, "after_close_mib": rss_mib(), "chunks_sent": stream.batches * 7 + 2 * stream.references,
+    return {"rss_mib": rss, "after_close_mib": rss_mib(), "chunks_sent": stream.chunks,
             "wall_s": wall, "file_mib": os.path.getsize(path) / 2**20}
 
 

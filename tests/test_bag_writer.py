@@ -294,7 +294,7 @@ def test_sample_sequence_starts_a_new_run_when_the_simulator_restarts():
     """A restarted simulator sends k = 0, 1, ... again: a new run, not duplicates; the newest
     sample again (a lockstep resend) stays a duplicate; missing samples are summed over runs."""
     s = SampleSequence(T)
-    for k in [0, 1, 2, 3, 3, 5]:  # run 1: 4 missing, 3 resent
+    for k in [0, 1, 2, 3, 3, 5]:  # run 1: sample 4 lost, sample 3 resent
         s.add(k * T)
     for k in [0, 1, 2, 4]:  # run 2 (its sample 3 lost)
         s.add(k * T)

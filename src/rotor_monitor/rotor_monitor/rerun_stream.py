@@ -21,11 +21,11 @@ of one ``log`` per message at 1 kHz.
 
 Each ``send_columns`` call is one chunk, and a .rrd file sink keeps an index entry of every
 chunk in memory until the file is closed, for the footer that ``rerun rrd verify`` requires
-(measured with rerun-sdk 0.41: ≈ 0.5 KiB per chunk, 33 MiB over 30 minutes of 1 kHz data in
-0.25 s batches, against 5 MiB in 2 s batches and no growth without the footer). So ``save``
-batches 2 s of simulated time by default (``SAVE_BATCH_S``) and the live sinks 0.25 s, and the
-constant air-gap lines are sent only every ``REFERENCE_EVERY_S``: a long recording's memory
-stays flat (docs/BENCHMARKS.md, "Long runs").
+(rerun-sdk 0.41: ≈ 0.75 KiB per chunk; 30 minutes of 1 kHz data in 0.25 s batches grew the
+process by 51 MiB). So ``save`` batches 2 s of simulated time by default (``SAVE_BATCH_S``,
+9 MiB over the same 30 minutes, about what the sink gains with no index at all) and the live
+sinks 0.25 s, and the constant air-gap lines are sent only every ``REFERENCE_EVERY_S``
+(``bench/bench_recording_memory.py``; docs/BENCHMARKS.md, "Long runs").
 """
 
 from __future__ import annotations
@@ -122,6 +122,7 @@ class RerunStream:
         self.server = server
         self.rows: dict[str, int] = {}
         self.batches = 0
+        self.chunks = 0
         self.references = 0  # air-gap point pairs sent
         self._reference_t: int | None = None  # the last air-gap point pair
         self._last_t: int | None = None  # the last sample sent
@@ -191,6 +192,7 @@ class RerunStream:
     def _send(self, entity: str, times: list[int], columns) -> None:
         self.rec.send_columns(entity, indexes=[_times(times)], columns=columns)
         self.rows[entity] = self.rows.get(entity, 0) + len(times)
+        self.chunks += 1  # one send_columns, one chunk of the recording
 
     def flush(self, final: bool = False) -> None:
         """Send everything buffered (``final``: also close the air-gap lines at the last sample)."""
