@@ -67,10 +67,10 @@ def child(batch_s: float, reference_every_s: float, footer: bool, minutes: int, 
 
     from rotor_monitor import rerun_stream
 
-    rerun_stream.REFERENCE_EVERY_S = reference_every_s  # 0: a point pair with every batch, as before
     rec = rr.RecordingStream(rerun_stream.APP_ID)
     rec.save(path, default_blueprint=rerun_stream.blueprint(), write_footer=footer)
-    stream = rerun_stream.RerunStream(rec, 5e-4, batch_s=batch_s, max_wait_s=1e9)  # batches by data only
+    # max_wait_s: batches by data only; reference_every_s 0: a point pair with every batch, as before
+    stream = rerun_stream.RerunStream(rec, 5e-4, batch_s=batch_s, max_wait_s=1e9, reference_every_s=reference_every_s)
     rss, t0 = [], time.perf_counter()
     for m in range(minutes):
         for k in range(m * 60_000, (m + 1) * 60_000):

@@ -28,14 +28,17 @@ def test_peak_rub_fraction_and_non_finite_samples():
 
 
 def test_simulated_time_adds_up_over_a_simulator_restart():
-    """A restarted simulator starts again at t = 0: the totals keep the first run's 2 s."""
+    """A restarted simulator starts again at t = 0 (the monitor's InputHealth sees time go back and
+    calls ``new_run``): the totals keep the first run's 2 s."""
     s = LoopSummary(C0)
     for k in range(2001):  # 0 .. 2 s
         s.add(k * 1e-3, 1e-5, 0.0)
+    s.new_run()
+    assert s.totals()["sim_time_s"] == pytest.approx(2.0, abs=1e-9)  # before the new run's first sample
     for k in range(501):  # 0 .. 0.5 s after the restart
         s.add(k * 1e-3, 1e-5, 0.0)
     t = s.totals()
     assert t["simulator_runs"] == 2 and t["samples"] == 2502
     assert t["sim_time_s"] == pytest.approx(2.5, abs=1e-9)
-    s.add(0.5, 1e-5, 0.0)  # the newest sample again (a lockstep resend): not a new run
+    s.add(0.5, 1e-5, 0.0)  # the newest sample again (a lockstep resend): no new run was called
     assert s.totals()["simulator_runs"] == 2

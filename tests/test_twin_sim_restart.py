@@ -60,6 +60,7 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
         "rotor_sim": {"lockstep": True, "wait_subscribers": 3},
         "rotor_controller": {"stale_after_s": STALE_AFTER_S},
         "rotor_monitor": {"stale_after_s": STALE_AFTER_S, "record_dir": str(bag), "rerun": "off",
+                          "summary_file": str(ros.tmp / "summary.json"),
                           "window_rev": 32.0, "hop_rev": 8.0, "summary_period_s": 0.2}})
     rec = ros.recorder({"/diagnostics": DiagnosticArray, "/amb/coil_currents": JointState,
                         "/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped,
@@ -153,4 +154,8 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     assert counted["runs"] == 2 and counted["received"] == len(stamps), counted
     assert counted["unique_samples"] == len(set(stamps[:back[0]])) + len(set(stamps[back[0]:])), counted
     assert counted["unique_samples"] + counted["duplicates"] == len(stamps), counted
+    # the run summary: both runs, their simulated times added (the samples are the bag's, in its order)
+    summary = json.loads((ros.tmp / "summary.json").read_text())
+    run_times_s = (stamps[back[0] - 1] - stamps[0] + stamps[-1] - stamps[back[0]]) * 1e-9
+    assert summary["simulator_runs"] == 2 and summary["sim_time_s"] == pytest.approx(run_times_s, abs=1e-9), summary
     print(f"stale reported after {delays} s; {len(common)} answers of the two runs compared")

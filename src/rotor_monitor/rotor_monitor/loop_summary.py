@@ -34,12 +34,20 @@ class LoopSummary:
         if rho > 1.0:
             self.rub_samples += 1
             self._win_rub = True
-        if self.first_t is None or t < self.last_t:  # the first sample, or time went back: a new run
-            if self.first_t is not None:
-                self._earlier_sim_time_s += self.last_t - self.first_t
+        if self.first_t is None:  # the run's first sample
             self.first_t = t
             self.runs += 1
         self.last_t = t
+
+    def _run_time_s(self) -> float:
+        return 0.0 if self.first_t is None else self.last_t - self.first_t
+
+    def new_run(self) -> None:
+        """The simulator restarted (the monitor's input health saw time go back): the totals go
+        on, the simulated time of the run so far is kept."""
+        if self.first_t is not None:
+            self._earlier_sim_time_s += self._run_time_s()
+            self.first_t = None
 
     def window(self, wall_s: float) -> dict:
         out = {"peak_rho": self._win_peak, "rub": self._win_rub,
@@ -52,5 +60,5 @@ class LoopSummary:
         return {"samples": self.total, "peak_rho": self.peak_rho, "rub": self.rub_samples > 0,
                 "rub_fraction": self.rub_samples / self.total if self.total else 0.0,
                 "non_finite_samples": self.bad,
-                "sim_time_s": self._earlier_sim_time_s + (self.last_t - self.first_t) if self.total else 0.0,
+                "sim_time_s": self._earlier_sim_time_s + self._run_time_s(),
                 "simulator_runs": self.runs}

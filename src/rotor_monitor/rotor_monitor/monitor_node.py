@@ -118,6 +118,7 @@ class MonitorNode(Node):
     def restart_windows(self) -> str:
         """A restarted simulator: the classifier's window, the growth watch and the half-joined
         samples belong to the old run (the recording and the run's totals go on)."""
+        self.summary.new_run()
         self.growth.reset()
         if self.opt["classify"]:
             self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],

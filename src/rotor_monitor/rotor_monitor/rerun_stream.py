@@ -114,7 +114,8 @@ class RerunStream:
     """Buffers the twin's samples and sends them to a recording in batches."""
 
     def __init__(self, rec: rr.RecordingStream, air_gap_m: float, batch_s: float = LIVE_BATCH_S,
-                 max_wait_s: float | None = None, server: subprocess.Popen | None = None):
+                 max_wait_s: float | None = None, server: subprocess.Popen | None = None,
+                 reference_every_s: float = REFERENCE_EVERY_S):
         self.rec = rec
         self.c0 = air_gap_m
         self.batch_s = batch_s
@@ -123,6 +124,7 @@ class RerunStream:
         self.rows: dict[str, int] = {}
         self.batches = 0
         self.chunks = 0
+        self.reference_every_s = reference_every_s
         self.references = 0  # air-gap point pairs sent
         self._reference_t: int | None = None  # the last air-gap point pair
         self._last_t: int | None = None  # the last sample sent
@@ -228,10 +230,10 @@ class RerunStream:
             self._ev_t, self._ev = [], []
 
     def _reference(self, first: int, last: int, final: bool = False) -> None:
-        """The air-gap lines: a point pair at the first sample, then one every ``REFERENCE_EVERY_S``."""
+        """The air-gap lines: a point pair at the first sample, then one every ``reference_every_s``."""
         if self._reference_t is None:
             ends = [first, last] if last != first else [first]
-        elif final or last - self._reference_t >= REFERENCE_EVERY_S * 1e9:
+        elif final or last - self._reference_t >= self.reference_every_s * 1e9:
             ends = [last]
         else:
             return
