@@ -29,11 +29,11 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 
 presets: $(STAMP)
-	for p in $$($(BIN)/python -c "from rotor_sim.presets import PRESETS; print(' '.join(PRESETS))"); do \
+	for p in $$($(BIN)/python -c "from rotor_sim.model.presets import PRESETS; print(' '.join(PRESETS))"); do \
 	  $(BIN)/rotor-twin params --preset $$p --ros-params > ros_ws/config/$$p.yaml; done
 
 docs: $(STAMP)
-	$(BIN)/python -m rotor_monitor.param_docs > docs/PARAMETERS.md
+	$(BIN)/python -m rotor_monitor.cli.docs > docs/PARAMETERS.md
 
 clean:
 	rm -rf $(VENV) runs build install log .pytest_cache

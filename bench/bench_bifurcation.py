@@ -3,7 +3,7 @@
 
     .venv/bin/python bench/bench_bifurcation.py [--points 400] [--ivp-points 8] [--preset off_quasi]
 
-The diagram: ``rotor_monitor.bifurcation.sweep`` over σ (the detuning, Ω̄ = 1 + σ) with
+The diagram: ``rotor_monitor.sweeps.bifurcation.sweep`` over σ (the detuning, Ω̄ = 1 + σ) with
 ``--sweep up`` on the preset's rig, the defaults of ``rotor-twin bifurcation`` (200 transient
 revolutions per point, 500 at the first; 1,000 recorded with the Lyapunov copy; 50 checked
 densely for contact; 400 RK4 steps per revolution), labels included: the whole command's work
@@ -47,7 +47,7 @@ def parse_args(argv=None):
 
 
 def diagram(base, values, progress=True):
-    from rotor_monitor.bifurcation import sweep
+    from rotor_monitor.sweeps.bifurcation import sweep
 
     t = time.perf_counter()
     c0 = time.process_time()
@@ -57,12 +57,12 @@ def diagram(base, values, progress=True):
 
 def ivp_points(base, values, rtol: float, n_transient_first=500, n_transient=200, n_record=1000, n_dense=50):
     """Per point: fiducial + perturbed copy with solve_ivp, continued from point to point."""
-    from rotor_controller.closed_loop import rk4_pd
-    from rotor_controller.pd_law import law_vector
-    from rotor_monitor.bifurcation import point_at
-    from rotor_monitor.reference_labels import D0
-    from rotor_sim.groups import natural_frequency
-    from rotor_sim.plant import pack_plant
+    from rotor_controller.law.pd_law import law_vector
+    from rotor_controller.offline.closed_loop import rk4_pd
+    from rotor_monitor.sweeps.bifurcation import point_at
+    from rotor_monitor.sweeps.reference_labels import D0
+    from rotor_sim.model.groups import natural_frequency
+    from rotor_sim.physics.plant import pack_plant
     from scipy.integrate import solve_ivp
 
     deriv = rk4_pd.deriv
@@ -96,7 +96,7 @@ def ivp_points(base, values, rtol: float, n_transient_first=500, n_transient=200
 def main(argv=None) -> int:
     a = parse_args(argv)
     import numba
-    from rotor_sim.presets import preset
+    from rotor_sim.model.presets import preset
 
     base = preset(a.preset)
     values = np.linspace(a.range[0], a.range[1], a.points)

@@ -4,7 +4,7 @@
 
 Three signals of the default rig (Ω = 410 rad/s, 1 kHz, 15.3 samples per revolution): the
 twin's preset ``pd`` (periodic, no rub) and ``off`` (quasi-periodic with rub), both from
-``simulate_sampled``, and a chaotic forced Duffing series (tests/synthetic_orbits.py).
+``simulate_sampled``, and a chaotic forced Duffing series (tests/support/synthetic_orbits.py).
 
 * latency: :func:`classify_window` on one default window (128 revolutions ≈ 1,960 samples),
   sections and slopes computed inside, as a monitor would on a fresh buffer; median and 95th
@@ -29,19 +29,19 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from rotor_monitor.classifier import HOP_REV, WINDOW_REV, classify_series, classify_window  # noqa: E402
-from rotor_monitor.series import make_series  # noqa: E402
+from rotor_monitor.motion.classifier import HOP_REV, WINDOW_REV, classify_series, classify_window  # noqa: E402
+from rotor_monitor.motion.series import make_series  # noqa: E402
 
 
 def twin_series(name: str, seconds: float):
-    from rotor_controller.closed_loop import simulate_sampled
-    from rotor_sim.presets import preset
+    from rotor_controller.offline.closed_loop import simulate_sampled
+    from rotor_sim.model.presets import preset
     tr = simulate_sampled(preset(name), n_periods=int(seconds * 1000))
     return make_series(tr.t, tr.x, tr.y, tr.state[:, 2], tr.state[:, 3], tr.phase, air_gap_m=tr.air_gap_m)
 
 
 def duffing_series(seconds: float):
-    import synthetic_orbits as so
+    from support import synthetic_orbits as so
     n_rev = seconds * 410.0 / (2 * math.pi)
     data, _ = so.duffing(np.random.default_rng(0), n_rev=n_rev)
     return make_series(**data, air_gap_m=None)

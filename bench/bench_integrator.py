@@ -9,10 +9,10 @@ Run from the repository root with the project's venv::
 Sections (every figure is measured in this run; ratios are against a baseline measured in the
 same run):
 
-A. Single trajectory, the real-time path.  ``rotor_sim.integrators.rk4_held`` advancing one
+A. Single trajectory, the real-time path.  ``rotor_sim.physics.integrators.rk4_held`` advancing one
    control period per call (default preset: 1 kHz, step 5e-5 s = 20 substeps), called the way
    the simulator node calls it: the held currents of a closed-loop run of
-   ``rotor_controller.closed_loop.simulate_sampled`` are replayed period by period (the replay
+   ``rotor_controller.offline.closed_loop.simulate_sampled`` are replayed period by period (the replay
    reproduces that run bit for bit, which is checked).  Then the real-time factor of
    ``simulate_sampled`` itself (simulated s per wall s, including its per-period Python work:
    sampling, delay line, bookkeeping).  The same two figures with the JIT off are measured in a
@@ -157,11 +157,11 @@ def single_trajectory(periods: int, repeat: int) -> dict:
     t0 = time.perf_counter()
     import numpy as np
     t_np = time.perf_counter()
-    from rotor_controller.closed_loop import simulate_sampled
-    from rotor_sim.integrators import rk4_held
+    from rotor_controller.offline.closed_loop import simulate_sampled
     from rotor_sim.jit import JIT_ENABLED
-    from rotor_sim.plant import pack_plant
-    from rotor_sim.presets import preset
+    from rotor_sim.model.presets import preset
+    from rotor_sim.physics.integrators import rk4_held
+    from rotor_sim.physics.plant import pack_plant
     t_imp = time.perf_counter()
 
     p = preset("default")
@@ -202,11 +202,11 @@ def single_trajectory(periods: int, repeat: int) -> dict:
 
     (rep_med, rep_min, rep_max), final = timeit(lambda: replay(rk4_held), repeat, cpu)
 
-    # Baseline for the contact-event splitting of the kernel (rotor_sim.contact_event), when the
+    # Baseline for the contact-event splitting of the kernel (rotor_sim.physics.contact_event), when the
     # kernel has that switch: the plain kernel, timed alternately with rk4_held (JIT only).
     events = None
     if JIT_ENABLED:
-        from rotor_sim.integrators import held_currents, make_rk4
+        from rotor_sim.physics.integrators import held_currents, make_rk4
         try:
             plain = make_rk4(held_currents, contact_events=False)
         except TypeError:
@@ -265,8 +265,8 @@ def run_nojit_child(args) -> dict:
 # B. batch against a solve_ivp loop
 def sweep_points(name: str, n: int, lo: float, hi: float):
     import numpy as np
-    from rotor_sim.groups import natural_frequency
-    from rotor_sim.presets import preset
+    from rotor_sim.model.groups import natural_frequency
+    from rotor_sim.model.presets import preset
 
     base = preset(name)
     ws = natural_frequency(base)
@@ -277,10 +277,10 @@ def sweep_points(name: str, n: int, lo: float, hi: float):
 def batch_section(args, name: str, state: dict) -> dict:
     import numba
     import numpy as np
-    from rotor_controller.closed_loop import batch_poincare
+    from rotor_controller.offline.closed_loop import batch_poincare
 
     base, ws, ob, pts = sweep_points(name, args.points, *args.omega_range)
-    from rotor_sim.presets import PRESETS
+    from rotor_sim.model.presets import PRESETS
 
     res = dict(preset=name, description=PRESETS[name][0], points=len(pts), revs=args.revs,
                steps_per_rev=args.steps_per_rev, omega_bar=(float(ob[0]), float(ob[-1])), omega_s=ws)
@@ -323,9 +323,9 @@ def batch_section(args, name: str, state: dict) -> dict:
 
 def ivp_section(args, br: dict) -> dict:
     import numpy as np
-    from rotor_controller.closed_loop import rk4_pd
-    from rotor_controller.pd_law import law_vector
-    from rotor_sim.plant import pack_plant
+    from rotor_controller.law.pd_law import law_vector
+    from rotor_controller.offline.closed_loop import rk4_pd
+    from rotor_sim.physics.plant import pack_plant
     from scipy.integrate import solve_ivp
 
     pts, out, ob, ws = br["_pts"], br["_out"], br["_ob"], br["omega_s"]
@@ -560,8 +560,8 @@ def main(argv=None) -> int:
         if nojit["periods"] <= args.periods:
             # same code, same periods prefix: compare the JIT state after nojit['periods'] periods
             import numpy as np
-            from rotor_controller.closed_loop import simulate_sampled
-            from rotor_sim.presets import preset
+            from rotor_controller.offline.closed_loop import simulate_sampled
+            from rotor_sim.model.presets import preset
 
             tr = simulate_sampled(preset("default"), n_periods=nojit["periods"])
             d = np.abs(tr.state[-1] - np.array(nojit["final_state"]))

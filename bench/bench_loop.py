@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from rotor_sim.presets import preset
+from rotor_sim.model.presets import preset
 
 
 def run(out: Path, duration: float, lockstep: bool, rate: float, domain: int, record: bool = False) -> dict:
@@ -31,11 +31,11 @@ def run(out: Path, duration: float, lockstep: bool, rate: float, domain: int, re
     step = p.numerics.step_s
     n = max(1, round((1.0 / rate) / step))
     cfg = out / "params.yaml"
-    from rotor_sim.params import to_ros_yaml
+    from rotor_sim.model.params import to_ros_yaml
 
     q = p.replace(controller={"rate_hz": rate}, numerics={"step_s": (1.0 / rate) / n})
     cfg.write_text(to_ros_yaml(q))
-    cmd = [sys.executable, "-m", "rotor_monitor.twin_cli", "run", "--config", str(cfg), "--duration", str(duration),
+    cmd = [sys.executable, "-m", "rotor_monitor.cli.main", "run", "--config", str(cfg), "--duration", str(duration),
            "--out", str(out / "run"), "--run-up", "0", "--domain-id", str(domain)]
     if lockstep:
         cmd.append("--lockstep")

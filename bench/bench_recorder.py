@@ -7,13 +7,13 @@ Run from the repository root with the project's venv::
     .venv/bin/python bench/bench_recorder.py --quick   # A + B on 10 s of data, ~15 s
     .venv/bin/python bench/bench_recorder.py --no-dds  # skip C
 
-A. Recorder path (pure, no DDS): :class:`rotor_monitor.topic_recorder.TopicRecorder` writing a
-   :class:`~rotor_monitor.bag_writer.BagWriter` (zstd chunks of 1 MiB, closed every 0.5 s) fed
+A. Recorder path (pure, no DDS): :class:`rotor_monitor.record.topic_recorder.TopicRecorder` writing a
+   :class:`~rotor_monitor.record.bag_writer.BagWriter` (zstd chunks of 1 MiB, closed every 0.5 s) fed
    the twin's full topic set at 1 kHz (/clock, displacement, velocity, shaft, contact, coil
    currents per period, /diagnostics at 1 Hz), serialized from a closed-loop run of
    ``simulate_sampled`` (default preset).  Sustained messages/s (best of ``--repeat``), CPU
    share at the twin's message rate, bag MB per minute, for zstd, lz4 and no compression.
-B. Rerun logging (pure): :class:`rotor_monitor.rerun_stream.RerunStream` saving an .rrd, fed the
+B. Rerun logging (pure): :class:`rotor_monitor.viz.rerun_stream.RerunStream` saving an .rrd, fed the
    same samples; CPU seconds (process time: includes the SDK's encoder threads) per second of
    data, and the same for one ``rr.log`` per message (what batching saves), .rrd MB/min.
 C. End to end over DDS: a 10 s bag at exactly 1 kHz replayed at rate 1 (``rotor-twin replay``)
@@ -64,9 +64,9 @@ def twin_stream(seconds: float):
     """``(frames, samples)``: the serialized messages of ``seconds`` of the twin at 1 kHz, in publishing
     order, as ``(topic, bytes, recv_ns)``, and the samples ``(t_ns, x, y, currents, fx, fy)``."""
     from rclpy.serialization import serialize_message
-    from rotor_controller.closed_loop import simulate_sampled
-    from rotor_sim.presets import preset
-    from rotor_sim.ros_convert import currents_msg, diagnostic, stamp_from_ns, state_msgs
+    from rotor_controller.offline.closed_loop import simulate_sampled
+    from rotor_sim.model.presets import preset
+    from rotor_sim.ros.messages import currents_msg, diagnostic, stamp_from_ns, state_msgs
 
     p = preset("default")
     n = int(seconds * p.controller.rate_hz)
@@ -92,8 +92,8 @@ def twin_stream(seconds: float):
 
 # -- A ----------------------------------------------------------------------------------------
 def bench_recorder(frames, seconds: float, repeat: int, tmp: Path, p) -> dict:
-    from rotor_monitor.topic_recorder import TWIN_TOPICS, TopicRecorder, twin_bag_writer
-    from rotor_sim.params import to_ros_yaml
+    from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder, twin_bag_writer
+    from rotor_sim.model.params import to_ros_yaml
 
     out = {}
     rate = len(frames) / seconds  # the twin's message rate
@@ -126,7 +126,7 @@ def bench_recorder(frames, seconds: float, repeat: int, tmp: Path, p) -> dict:
 # -- B ----------------------------------------------------------------------------------------
 def bench_rerun(samples, seconds: float, tmp: Path, p) -> dict:
     import rerun as rr
-    from rotor_monitor.rerun_stream import open_stream
+    from rotor_monitor.viz.rerun_stream import open_stream
 
     path = tmp / "bench.rrd"
     c0, t0 = time.process_time(), time.perf_counter()
@@ -175,8 +175,8 @@ def floor_node(domain: int, seconds: float) -> int:
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rotor_monitor.record.topic_recorder import TWIN_TOPICS
     from rotor_monitor.ros_tap import message_class
-    from rotor_monitor.topic_recorder import TWIN_TOPICS
 
     rclpy.init(domain_id=domain)
     node = rclpy.create_node("bench_floor")
@@ -203,9 +203,9 @@ def floor_node(domain: int, seconds: float) -> int:
 
 def bench_dds(frames, tmp: Path, p, seconds: float = 10.0) -> dict:
     sys.path.insert(0, str(ROOT / "tests"))
-    from ros_harness import fresh_domain_id, ros_env, write_params
-    from rotor_monitor.bag_writer import BagWriter
-    from rotor_monitor.topic_recorder import TWIN_TOPICS
+    from rotor_monitor.record.bag_writer import BagWriter
+    from rotor_monitor.record.topic_recorder import TWIN_TOPICS
+    from support.ros_harness import fresh_domain_id, ros_env, write_params
 
     n = int(seconds * 1000) * 6
     bag = tmp / "source"
@@ -231,7 +231,7 @@ def bench_dds(frames, tmp: Path, p, seconds: float = 10.0) -> dict:
             time.sleep(3.0)  # start-up (imports) is not what is measured
             c0 = _cpu_s(mon.pid)
             t0 = time.monotonic()
-            res = subprocess.run([sys.executable, "-m", "rotor_monitor.twin_cli", "replay", str(bag), "--wait", "20",
+            res = subprocess.run([sys.executable, "-m", "rotor_monitor.cli.main", "replay", str(bag), "--wait", "20",
                                   "--domain-id", str(domain)], env=env, capture_output=True, text=True, timeout=300)
             wall = time.monotonic() - t0
             cpu = _cpu_s(mon.pid) - c0
@@ -254,7 +254,7 @@ def bench_dds(frames, tmp: Path, p, seconds: float = 10.0) -> dict:
                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, start_new_session=True)
     try:
         time.sleep(3.0)
-        subprocess.run([sys.executable, "-m", "rotor_monitor.twin_cli", "replay", str(bag), "--wait", "20",
+        subprocess.run([sys.executable, "-m", "rotor_monitor.cli.main", "replay", str(bag), "--wait", "20",
                         "--domain-id", str(domain)], env=env, capture_output=True, text=True, timeout=300)
         floor = json.loads(child.communicate(timeout=90)[0].strip().splitlines()[-1])
     finally:

@@ -9,7 +9,7 @@ Run from the repository root with the project's venv::
 A Rerun .rrd file sink keeps an index entry of every chunk it wrote, for the footer it writes
 at close (``rerun rrd verify`` requires the footer), so a recording's resident memory grows
 with the number of chunks until the file is closed.  Each case feeds
-:class:`rotor_monitor.rerun_stream.RerunStream` the twin's 1 kHz stream (displacement, the
+:class:`rotor_monitor.viz.rerun_stream.RerunStream` the twin's 1 kHz stream (displacement, the
 four coil currents, the contact force) as fast as it goes, in its own process (RSS is per
 process), and reads the RSS after each minute of data, once the sink has written everything
 (``flush``).  Growth = the RSS after the last minute against the RSS after the second (the
@@ -20,8 +20,8 @@ sent with every batch); then 0.25 s batches with the air-gap lines every 5 s (wh
 sinks do), the ``save`` default (2 s batches), and, as the floor, the baseline with no footer
 (``write_footer=False``: no index is kept, but ``rerun rrd verify`` rejects the file).
 
-Last case, the bag: :class:`rotor_monitor.topic_recorder.TopicRecorder` writing a
-:class:`~rotor_monitor.bag_writer.BagWriter` (zstd), fed the six per-period topics with a chunk
+Last case, the bag: :class:`rotor_monitor.record.topic_recorder.TopicRecorder` writing a
+:class:`~rotor_monitor.record.bag_writer.BagWriter` (zstd), fed the six per-period topics with a chunk
 closed every 0.43 s of data (the node closes one every 0.5 s of wall time, ≈ 0.43 s of data in
 lockstep).  Its Python allocations are traced too (``tracemalloc``): the MCAP writer keeps an
 index entry per chunk for the summary, the recorder a bit per sample and topic.
@@ -64,8 +64,7 @@ def rss_mib() -> float:
 def child(batch_s: float, reference_every_s: float, footer: bool, minutes: int, path: str) -> dict:
     """Feed ``minutes`` of data; RSS after each minute, chunks sent, wall time."""
     import rerun as rr
-
-    from rotor_monitor import rerun_stream
+    from rotor_monitor.viz import rerun_stream
 
     rec = rr.RecordingStream(rerun_stream.APP_ID)
     rec.save(path, default_blueprint=rerun_stream.blueprint(), write_footer=footer)
@@ -93,8 +92,8 @@ def bag_child(minutes: int, path: str) -> dict:
     import struct
     import tracemalloc
 
-    from rotor_monitor.topic_recorder import PERIODIC_TOPICS, TWIN_TOPICS, TopicRecorder, twin_bag_writer
-    from rotor_sim.params import TwinParams, to_ros_yaml
+    from rotor_monitor.record.topic_recorder import PERIODIC_TOPICS, TWIN_TOPICS, TopicRecorder, twin_bag_writer
+    from rotor_sim.model.params import TwinParams, to_ros_yaml
 
     tracemalloc.start()
     p = TwinParams()

@@ -24,9 +24,9 @@ import time
 
 import numba
 import numpy as np
-import rotor_monitor.reference_labels as rl
-from rotor_monitor.bifurcation import point_at, sweep
-from rotor_sim.presets import preset
+import rotor_monitor.sweeps.reference_labels as rl
+from rotor_monitor.sweeps.bifurcation import point_at, sweep
+from rotor_sim.model.presets import preset
 
 
 def best(fn, repeat=3):

@@ -2,8 +2,8 @@
 
     NUMBA_NUM_THREADS=1 nice -n 10 .venv/bin/python bench/classifier_agreement.py [--out DIR]
 
-1. **Reference labels** (:mod:`rotor_monitor.reference_labels`): four σ sweeps of
-   :mod:`rotor_monitor.bifurcation`, up and down with continuation, coils off and weak PD: the
+1. **Reference labels** (:mod:`rotor_monitor.sweeps.reference_labels`): four σ sweeps of
+   :mod:`rotor_monitor.sweeps.bifurcation`, up and down with continuation, coils off and weak PD: the
    magnified rub windows (period-n cascades, chaotic bands, tori) and the whole σ range (no-rub
    periodic orbits, tori, the chaotic up-branch, the unbounded backward whirl).  Each point of a
    sweep runs 200 revolutions of transient after the parameter step (500 at a branch's first
@@ -41,12 +41,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rotor_monitor.bifurcation import point_at, sweep
-from rotor_monitor.classifier import WINDOW_REV
-from rotor_monitor.reference_labels import reference_labels
-from rotor_monitor.scaling import to_si
-from rotor_monitor.window_classes import series_classes, twin_series
-from rotor_sim.presets import preset
+from rotor_monitor.motion.classifier import WINDOW_REV
+from rotor_monitor.sweeps.bifurcation import point_at, sweep
+from rotor_monitor.sweeps.reference_labels import reference_labels
+from rotor_monitor.sweeps.scaling import to_si
+from rotor_monitor.sweeps.window_classes import series_classes, twin_series
+from rotor_sim.model.presets import preset
 from tqdm import tqdm
 
 

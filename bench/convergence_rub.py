@@ -19,12 +19,12 @@ import math
 import time
 
 import numpy as np
-import rotor_controller.closed_loop as closed_loop
-from rotor_controller.pd_law import law_vector, pd_currents
-from rotor_sim.groups import groups, natural_frequency, params_from_groups
-from rotor_sim.integrators import held_currents, make_rk4, rk4_held
-from rotor_sim.plant import pack_plant
-from rotor_sim.presets import preset
+import rotor_controller.offline.closed_loop as closed_loop
+from rotor_controller.law.pd_law import law_vector, pd_currents
+from rotor_sim.model.groups import groups, natural_frequency, params_from_groups
+from rotor_sim.model.presets import preset
+from rotor_sim.physics.integrators import held_currents, make_rk4, rk4_held
+from rotor_sim.physics.plant import pack_plant
 
 KERNELS = {"split": make_rk4(pd_currents), "plain": make_rk4(pd_currents, contact_events=False)}
 HELD = {"split": rk4_held, "plain": make_rk4(held_currents, contact_events=False)}

@@ -28,10 +28,10 @@ def main(argv=None) -> int:
                     help="spin speeds in rad/s: from LO to HI, N values (default 150 800 14)")
     ap.add_argument("--seconds", type=float, default=3.0, help="simulated seconds per speed (default 3)")
     a = ap.parse_args(argv)
-    from rotor_controller.closed_loop import simulate_sampled
-    from rotor_sim.groups import natural_frequency
-    from rotor_sim.linear_analysis import sampled_spectral_radius
-    from rotor_sim.presets import preset
+    from rotor_controller.offline.closed_loop import simulate_sampled
+    from rotor_sim.analysis.linear import sampled_spectral_radius
+    from rotor_sim.model.groups import natural_frequency
+    from rotor_sim.model.presets import preset
 
     p = preset(a.preset)
     c = p.controller

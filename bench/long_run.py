@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     tmp = None if a.out else tempfile.TemporaryDirectory()
     out = Path(a.out or tmp.name) / "run"
-    cmd = [sys.executable, "-m", "rotor_monitor.twin_cli", "run", "--duration", str(a.duration), "--out", str(out),
+    cmd = [sys.executable, "-m", "rotor_monitor.cli.main", "run", "--duration", str(a.duration), "--out", str(out),
            "--domain-id", str(100 + os.getpid() % 100 // 10)]
     if a.lockstep:
         cmd.append("--lockstep")

@@ -4,15 +4,13 @@ all gone when the test ends (pass or fail), and recorders that are shut down."""
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
 os.environ.setdefault("RERUN_ANALYTICS", "0")  # rerun: no analytics in tests
 
-from ros_harness import Processes, Recorder, fresh_domain_id, ros_env  # noqa: E402
+from support.ros_harness import Processes, Recorder, fresh_domain_id, ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 

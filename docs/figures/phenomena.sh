@@ -21,6 +21,6 @@ $T bifurcation --preset pd_tuned --set Omega=0.87 --param lambda1 --range 0.0 0.
 for p in off_period3 off_quasi off_chaos pd_weak_period3 pd_weak_quasi pd_weak_chaos pd_tuned; do
   $T orbit --preset $p --revs 600 --out $D/orbit-$p.png
 done
-# the same magnified window coloured by the sliding-window classifier (rotor_monitor.classifier)
+# the same magnified window coloured by the sliding-window classifier (rotor_monitor.motion.classifier)
 $T bifurcation --preset off_quasi --param sigma --range -0.075 -0.03 --points 91 --sweep both --classes window --out $D --name bifurcation-off-sigma-zoom-window --no-progress
 $T bifurcation --preset pd_weak_quasi --param sigma --range -0.05 0.05 --points 101 --sweep both --classes window --out $D --name bifurcation-pd_weak-sigma-zoom-window --no-progress

@@ -1,13 +1,13 @@
 import os
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 package_name = "rotor_monitor"
 
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name],
+    packages=find_packages(include=[package_name, package_name + ".*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -21,7 +21,7 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": [
         "monitor_node = rotor_monitor.monitor_node:main",
-        "rotor-twin = rotor_monitor.twin_cli:main",
-        "rotor-monitor = rotor_monitor.monitor_cli:main",
+        "rotor-twin = rotor_monitor.cli.main:main",
+        "rotor-monitor = rotor_monitor.cli.classify:main",
     ]},
 )

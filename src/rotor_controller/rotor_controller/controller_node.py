@@ -13,16 +13,16 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rotor_sim.linear_analysis import stability
-from rotor_sim.ros_convert import currents_msg, diagnostic, ns_from_stamp
-from rotor_sim.ros_log import KindThrottle
-from rotor_sim.ros_main import run_node
-from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.analysis.linear import stability
+from rotor_sim.ros.input_health import InputHealth
+from rotor_sim.ros.log_throttle import KindThrottle
+from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp
+from rotor_sim.ros.node_main import run_node
+from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
 from sensor_msgs.msg import JointState
 
-from .derivative_filter import FilteredDerivative
-from .input_health import InputHealth
-from .pd_law import law_vector, pole_currents
+from rotor_controller.law.derivative_filter import FilteredDerivative
+from rotor_controller.law.pd_law import law_vector, pole_currents
 
 OPTIONS = (
     Option("velocity_source", "measured", "", "measured: /rotor/velocity; filtered_derivative: differentiate "

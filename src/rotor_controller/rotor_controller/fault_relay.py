@@ -23,14 +23,14 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rotor_sim.ros_convert import currents_from_msg, currents_msg, diagnostic, ns_from_stamp, period_ns
-from rotor_sim.ros_log import KindThrottle
-from rotor_sim.ros_main import run_node
-from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.log_throttle import KindThrottle
+from rotor_sim.ros.messages import currents_from_msg, currents_msg, diagnostic, ns_from_stamp, period_ns
+from rotor_sim.ros.node_main import run_node
+from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
 from sensor_msgs.msg import JointState
 
-from .answer_delay import MAX_DELAY, AnswerDelay
-from .pd_law import law_vector
+from rotor_controller.faults.answer_delay import MAX_DELAY, AnswerDelay
+from rotor_controller.law.pd_law import law_vector
 
 OPTIONS = (
     Option("delay_periods", 0, "1", "extra delay of the answers in control periods (counted by stamps); adds to "

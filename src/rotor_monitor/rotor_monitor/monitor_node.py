@@ -16,17 +16,17 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rotor_controller.input_health import InputHealth
-from rotor_sim.ros_convert import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
-from rotor_sim.ros_main import run_node
-from rotor_sim.ros_params import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.input_health import InputHealth
+from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
+from rotor_sim.ros.node_main import run_node
+from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
 from sensor_msgs.msg import JointState
 
-from .growth_watch import GrowthWatch
-from .live_classifier import ClassHistory, LiveClassifier, StampJoiner
-from .loop_summary import LoopSummary
-from .ros_tap import RERUN_MODES, Outputs
-from .topic_recorder import RECORDED_TOPICS
+from rotor_monitor.live.growth_watch import GrowthWatch
+from rotor_monitor.live.live_classifier import ClassHistory, LiveClassifier, StampJoiner
+from rotor_monitor.live.loop_summary import LoopSummary
+from rotor_monitor.record.topic_recorder import RECORDED_TOPICS
+from rotor_monitor.ros_tap import RERUN_MODES, Outputs
 
 OPTIONS = (
     Option("summary_period_s", 1.0, "s", "wall time between /diagnostics summaries", 0.05, 3600.0),

@@ -25,9 +25,9 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
-from . import cdr_fields
-from .bag_writer import default_qos, qos_dict
-from .topic_recorder import TWIN_TOPICS, TopicRecorder
+from rotor_monitor.record import cdr_fields
+from rotor_monitor.record.bag_writer import default_qos, qos_dict
+from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder
 
 
 def message_class(type_name: str):
@@ -140,9 +140,9 @@ class Outputs:
         self.recorder = None
         self.rerun = None
         if opt["record_dir"]:
-            from rotor_sim.params import ParameterError, to_ros_yaml
+            from rotor_sim.model.params import ParameterError, to_ros_yaml
 
-            from .topic_recorder import twin_bag_writer
+            from rotor_monitor.record.topic_recorder import twin_bag_writer
 
             try:
                 writer = twin_bag_writer(opt["record_dir"], params, to_ros_yaml(params),
@@ -154,7 +154,7 @@ class Outputs:
         mode = opt["rerun"]
         path = rerun_file_for(opt)
         if mode != "off" and not (mode == "save" and not path):
-            from .rerun_stream import open_stream
+            from rotor_monitor.viz.rerun_stream import open_stream
 
             try:
                 self.rerun = open_stream(mode, params.amb.air_gap_m, path=path, url=opt["rerun_url"],

@@ -23,14 +23,14 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from .realtime_ticks import RealTimeTicks
-from .ros_convert import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
-from .ros_log import KindThrottle
-from .ros_main import run_node
-from .ros_params import declare_options, declare_twin_params, on_set_validator
-from .sim_engine import SimEngine
-from .sim_options import LIVE, OPTIONS
-from .sim_stats import SimStats
+from rotor_sim.engine.realtime_ticks import RealTimeTicks
+from rotor_sim.engine.sim_engine import SimEngine
+from rotor_sim.engine.sim_stats import SimStats
+from rotor_sim.ros.log_throttle import KindThrottle
+from rotor_sim.ros.messages import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
+from rotor_sim.ros.node_main import run_node
+from rotor_sim.ros.parameters import declare_options, declare_twin_params, on_set_validator
+from rotor_sim.sim_options import LIVE, OPTIONS
 
 
 class SimNode(Node):

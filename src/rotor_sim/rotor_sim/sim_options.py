@@ -3,8 +3,8 @@ description and accepted range, one table (docs/PARAMETERS.md is generated from 
 
 from __future__ import annotations
 
-from .ros_params import Option
-from .sim_engine import FAILSAFES
+from rotor_sim.engine.sim_engine import FAILSAFES
+from rotor_sim.ros.parameters import Option
 
 OPTIONS = (
     Option("lockstep", False, "", "wait for the controller's answer to each sample (deterministic)"),

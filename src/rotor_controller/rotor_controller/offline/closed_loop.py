@@ -1,0 +1,116 @@
+"""Offline closed loops: the plant of ``rotor_sim`` under the PD law of :mod:`.pd_law`.
+
+* :func:`simulate_continuous`: the paper's loop, the law evaluated at every RK4 stage.
+* :func:`simulate_sampled`: the twin's loop, sampled once per control period, zero-order
+  hold, ``delay`` periods of transport delay.  This is the offline reference that the
+  lockstep twin reproduces bit for bit.
+* :func:`batch_poincare`: many parameter points at once (continuous law), one Poincaré
+  point per revolution each, for sweeps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rotor_sim.engine.trajectory import Trajectory
+from rotor_sim.model.params import TwinParams
+from rotor_sim.physics.integrators import as_state, make_rk4, make_rk4_batch, rk4_held
+from rotor_sim.physics.plant import N_PLANT, pack_plant
+from rotor_sim.physics.shaft import Shaft
+
+from rotor_controller.law.pd_law import SampledPD, law_vector, pd_currents, pole_currents
+
+rk4_pd = make_rk4(pd_currents)
+#: The batch kernel of the continuous PD loop (see rotor_sim.physics.integrators.make_rk4_batch), public for
+#: analyses that drive it themselves (reference_labels: Benettin pairs).
+batch_pd = make_rk4_batch(pd_currents)
+
+
+def _check_periods(n_periods) -> int:
+    if int(n_periods) != n_periods or n_periods < 1:
+        raise ValueError(f"n_periods: expected a whole number >= 1, got {n_periods!r}")
+    return int(n_periods)
+
+
+def _run(p: TwinParams, state0, n_periods, phase0, step_period):
+    n = _check_periods(n_periods)
+    T = p.control_period_s
+    shaft = Shaft(p.rotor.spin_speed_rad_s, T, phase0)
+    s = as_state(np.zeros(4) if state0 is None else state0)
+    out = np.empty((n + 1, 4))
+    cur = np.full((n + 1, 4), np.nan)
+    phase = np.empty(n + 1)
+    out[0] = s
+    P = pack_plant(p)
+    for k in range(n):
+        phase[k] = shaft.phase
+        cur[k] = step_period(k, s, shaft.phase, P)
+        shaft.advance()
+        out[k + 1] = s
+    phase[n] = shaft.phase
+    t = np.arange(n + 1) * T
+    return Trajectory(t=t, state=out, phase=phase, omega=np.full(n + 1, shaft.omega),
+                      currents=cur, air_gap_m=p.amb.air_gap_m)
+
+
+def simulate_continuous(p: TwinParams, state0=None, n_periods: int = 1000, phase0: float = 0.0,
+                        step_s: float | None = None) -> Trajectory:
+    """Continuous PD loop, recorded once per control period (``p.controller.rate_hz``).
+
+    ``step_s`` (default ``p.numerics.step_s``) must divide the control period.
+    """
+    h = p.numerics.step_s if step_s is None else step_s
+    n_sub = int(round(p.control_period_s / h))
+    if n_sub < 1 or abs(n_sub * h - p.control_period_s) > 1e-9 * p.control_period_s:
+        raise ValueError(f"step_s: {h!r} s does not divide the control period {p.control_period_s!r} s")
+    G = law_vector(p)
+    omega = p.rotor.spin_speed_rad_s
+
+    def period(k, s, phi, P):
+        c = pole_currents(s, G)
+        rk4_pd(s, G, phi, omega, 0.0, h, n_sub, P)
+        return c
+
+    return _run(p, state0, n_periods, phase0, period)
+
+
+def simulate_sampled(p: TwinParams, state0=None, n_periods: int = 1000, phase0: float = 0.0,
+                     delay: int | None = None) -> Trajectory:
+    """Sampled-data PD loop with zero-order hold and ``delay`` periods (default from ``p``)."""
+    ctl = SampledPD(law_vector(p), p.controller.delay_periods if delay is None else delay)
+    h, n_sub, omega = p.numerics.step_s, p.substeps, p.rotor.spin_speed_rad_s
+
+    def period(k, s, phi, P):
+        c = ctl.sample(s)
+        rk4_held(s, c, phi, omega, 0.0, h, n_sub, P)
+        return c
+
+    return _run(p, state0, n_periods, phase0, period)
+
+
+def batch_poincare(points: list[TwinParams], n_rev: int, steps_per_rev: int = 400, states0=None,
+                   phase0: float | np.ndarray = 0.0):
+    """Integrate many parameter points (continuous law) and sample each once per revolution.
+
+    Returns ``(poincare, final)``: poincare (N, n_rev, 4) is the state at shaft phase
+    ``phase0`` + 2πj after revolution j + 1, final (N, 4) the last state, to continue a sweep.
+    """
+    npts = len(points)
+    if npts == 0:
+        raise ValueError("points: expected at least one parameter point")
+    omega = np.array([q.rotor.spin_speed_rad_s for q in points])
+    if np.any(omega <= 0):
+        raise ValueError("points: every point needs rotor.spin_speed_rad_s > 0 for a Poincaré section")
+    P = np.stack([pack_plant(q) for q in points]).reshape(npts, N_PLANT)
+    G = np.stack([law_vector(q) for q in points])
+    states = np.zeros((npts, 4)) if states0 is None else np.array(states0, dtype=np.float64).reshape(npts, 4)
+    phi = np.broadcast_to(np.asarray(phase0, dtype=np.float64), (npts,)).copy()
+    out = np.empty((npts, int(n_rev), 4))
+    batch_pd(states, G, phi, omega, int(steps_per_rev), int(n_rev), P, out)
+    return out, states
+
+
+def revolution_period(p: TwinParams) -> float:
+    """One shaft revolution, 2π/Ω, in seconds."""
+    return 2.0 * math.pi / p.rotor.spin_speed_rad_s

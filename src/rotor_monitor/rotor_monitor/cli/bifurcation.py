@@ -1,0 +1,103 @@
+"""``rotor-twin bifurcation``: a continuation sweep of one dimensionless group, drawn and saved.
+
+Writes ``DIR/bifurcation-<preset>-<param>.png`` (the diagram; ``--name`` sets the stem), ``.npz``
+(everything, including the section points and the labels) and ``.csv`` (one row per point and
+direction).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+from rotor_sim.model.params import ParameterError, TwinParams
+
+from rotor_monitor.sweeps import figures as plots
+from rotor_monitor.sweeps import window_classes
+from rotor_monitor.sweeps.bifurcation import SWEEPABLE, group_name, sweep
+
+
+def add_args(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("--param", required=True, metavar="NAME",
+                    help=f"group to sweep: {', '.join(SWEEPABLE)} (kp = p, kd = d)")
+    sp.add_argument("--range", nargs=2, type=float, required=True, metavar=("A", "B"), help="from A to B")
+    sp.add_argument("--points", type=int, required=True, metavar="N", help="number of values (>= 2)")
+    sp.add_argument("--sweep", choices=("up", "down", "both"), default="both",
+                    help="direction(s), each point continued from the previous one (default both)")
+    sp.add_argument("--out", metavar="DIR", default="bifurcation", help="output directory (default ./bifurcation)")
+    sp.add_argument("--name", metavar="STEM", default=None,
+                    help="file name stem of the outputs (default bifurcation-<preset>-<param>)")
+    sp.add_argument("--set", action="append", default=[], metavar="GROUP=VALUE",
+                    help="hold a group at a value on top of the preset (repeatable), e.g. --set mu_r=0.05")
+    sp.add_argument("--transient", type=int, default=200, metavar="REV",
+                    help="revolutions discarded after each parameter step (default 200; 500 at a branch start)")
+    sp.add_argument("--record", type=int, default=1000, metavar="REV",
+                    help="revolutions recorded per point for the section and the Lyapunov exponent (default 1000)")
+    sp.add_argument("--dense", type=int, default=50, metavar="REV",
+                    help="revolutions checked at every step for contact (default 50)")
+    sp.add_argument("--keep", type=int, default=200, metavar="REV", help="section points drawn per point (default 200)")
+    sp.add_argument("--steps-per-rev", type=int, default=400, metavar="N", help="RK4 steps per revolution (400)")
+    sp.add_argument("--classes", choices=("reference", "window"), default="reference",
+                    help="colour by the reference labels (default) or by the sliding-window classifier")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def parse_sets(items: list[str]) -> dict[str, float]:
+    out = {}
+    for it in items:
+        name, eq, val = it.partition("=")
+        if not eq:
+            raise ParameterError(f"--set: expected GROUP=VALUE, got {it!r}")
+        try:
+            out[group_name(name.strip())] = float(val)
+        except ValueError:
+            raise ParameterError(f"--set {name}: {val!r} is not a number") from None
+    return out
+
+
+def run(p: TwinParams, source: str, args) -> int:
+    if args.points < 2:
+        raise ParameterError(f"--points: expected at least 2, got {args.points}")
+    for name in ("transient", "dense", "keep"):
+        if getattr(args, name) < 0:
+            raise ParameterError(f"--{name}: expected >= 0, got {getattr(args, name)}")
+    if args.record < 20:
+        raise ParameterError(f"--record: expected at least 20 revolutions, got {args.record}")
+    if args.steps_per_rev < 16:
+        raise ParameterError(f"--steps-per-rev: expected at least 16, got {args.steps_per_rev}")
+    g = group_name(args.param)
+    fixed = parse_sets(args.set)
+    a, b = args.range
+    values = np.linspace(min(a, b), max(a, b), args.points)
+    label = (args.preset or "default") if not args.config else Path(args.config).stem
+    t0 = time.time()
+    res = sweep(g, values, p, args.sweep, fixed, n_transient=args.transient, n_record=args.record,
+                n_dense=args.dense, n_keep=args.keep, steps_per_rev=args.steps_per_rev, preset_name=label,
+                progress=not args.no_progress)
+    names = None
+    if args.classes == "window":
+        names = window_classes.sweep_window_classes(res, p)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / (args.name or f"bifurcation-{label}-{g}")
+    extra = "".join(f", {k}={v:g}" for k, v in fixed.items())
+    title = (f"{label} ({p.controller.mode}{extra}): {g} from {values[0]:g} to {values[-1]:g}, {args.points} points, "
+             f"sweep {args.sweep}\nclasses: {args.classes}; {args.transient} + {args.record} revolutions per point, "
+             f"last {min(args.keep, args.record)} drawn")
+    plots.bifurcation_figure(res, stem.with_suffix(".png"), title, names)
+    res.to_npz(stem.with_suffix(".npz"))
+    res.to_csv(stem.with_suffix(".csv"))
+    if names is not None:
+        np.savetxt(str(stem) + "-window-classes.csv", names.T, fmt="%s", delimiter=",",
+                   header=",".join(res.directions))
+    print(f"# bifurcation sweep of {g} on {source} ({p.controller.mode}), {time.time() - t0:.1f} s")
+    for bi, d in enumerate(res.directions):
+        counts: dict[str, int] = {}
+        for lab in res.labels[bi]:
+            counts[lab.name] = counts.get(lab.name, 0) + 1
+        rub = sum(lab.rub for lab in res.labels[bi])
+        print(f"{d:5s}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f"; rub at {rub} points")
+    print(f"wrote {stem}.png, .npz, .csv")
+    return 0

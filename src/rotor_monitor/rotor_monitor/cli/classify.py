@@ -1,0 +1,122 @@
+"""``rotor-monitor``: offline tools of the monitor.  ``rotor-monitor classify FILE`` classifies
+a recorded orbit (CSV, NPZ or an MCAP bag) as periodic-n, quasi-periodic, chaotic, transient or
+unbounded; docs/CLASSIFIER.md describes the rule.
+
+Exit codes: 0 classified, 2 bad input (unreadable or invalid file, bad option).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+from rotor_monitor.cli.params import json_safe
+from rotor_monitor.motion.classifier import HOP_REV, WINDOW_REV, Verdict, classify_series
+from rotor_monitor.motion.series import SeriesError
+from rotor_monitor.motion.series_files import load_series
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="rotor-monitor", description="Offline tools of the rotor twin's monitor.")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sc = sub.add_parser(
+        "classify", help="classify the motion in a recorded orbit",
+        description="Classify a recorded orbit as periodic (period n), quasi-periodic, chaotic, transient or "
+                    "unbounded, per sliding window and for the whole series (docs/CLASSIFIER.md).",
+        epilog="FILE: CSV with a header 't,x,y[,phase]' (SI units; optional columns omega, vx, vy); NPZ with "
+               "arrays t, x, y and optional phase (rad per sample), omega (rad/s), vx, vy, air_gap_m; or an "
+               "MCAP bag (file or rosbag2 directory) with /rotor/displacement and optionally /rotor/shaft and "
+               "/rotor/velocity. Without a phase or omega the forcing period is unknown: windows are then "
+               "counted in periods of the dominant frequency, and so is the period n.")
+    sc.add_argument("file", metavar="FILE", help="CSV, NPZ or MCAP file (or a rosbag2 directory)")
+    sc.add_argument("--json", action="store_true", help="print JSON: {class, period, windows: [...], ...}")
+    sc.add_argument("--window", type=float, default=WINDOW_REV, metavar="N",
+                    help=f"window length in revolutions (default {WINDOW_REV})")
+    sc.add_argument("--hop", type=float, default=HOP_REV, metavar="H",
+                    help=f"hop between windows in revolutions (default {HOP_REV})")
+    sc.add_argument("--air-gap", type=float, default=None, metavar="M",
+                    help="air gap c0 in m: adds the rub fraction (share of samples with r/c0 > 1)")
+    sc.add_argument("--section-phase", type=float, default=0.0, metavar="RAD",
+                    help="shaft phase of the Poincaré section (default 0)")
+    return ap
+
+
+def _fmt(v, spec: str) -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def summary(path: str, n_samples: int, v: Verdict) -> str:
+    """The human-readable report of a verdict."""
+    cls = f"period-{v.period}" if v.cls == "periodic" else v.cls
+    unit = "revolutions" if v.forced else "dominant periods"
+    lines = [
+        f"# {path}: {n_samples} samples, "
+        f"{'shaft phase known' if v.forced else 'no shaft phase (forcing period unknown)'}",
+        f"class            {cls}",
+        f"confidence       {v.confidence:.2f}",
+        f"why              {v.reason}",
+        f"rub fraction     {_fmt(v.rub_fraction, '.4f')}" + ("" if v.rub_fraction is not None else
+                                                            "  (give --air-gap)"),
+        f"windows          {len(v.windows)} of {v.window_rev:g} {unit}, hop {v.hop_rev:g}; "
+        f"{v.skipped_transient} leading transient skipped",
+        "",
+        f"{'t0 s':>9} {'t1 s':>9}  {'class':<15} {'conf':>4} {'clusters':>8} {'return':>7} {'K':>5} "
+        f"{'broadband':>9} {'rub':>6}  peaks",
+    ]
+    for w in v.windows:
+        e = w.evidence
+        name = f"period-{w.period}" if w.cls == "periodic" else w.cls
+        peaks = " ".join(f"{p.label}" for p in e.spectrum.peaks[:4])
+        lines.append(f"{w.t_start:9.3f} {w.t_end:9.3f}  {name:<15} {w.confidence:4.2f} {e.cluster_count:8d} "
+                     f"{_fmt(e.return_distance, '7.3f')} {_fmt(e.zero_one_K, '5.2f')} {e.broadband:9.2e} "
+                     f"{_fmt(e.rub_fraction, '6.3f')}  {peaks}")
+    return "\n".join(lines)
+
+
+def cmd_classify(args) -> int:
+    series = load_series(args.file, air_gap_m=args.air_gap)
+    try:
+        v = classify_series(series, args.window, args.hop, args.section_phase)
+    except SeriesError as exc:
+        raise SeriesError(f"{args.file}: {exc}") from None
+    if args.json:
+        doc = {"file": str(args.file), "n_samples": len(series), **v.to_dict()}
+        print(json.dumps(json_safe(doc)))
+    else:
+        print(summary(str(args.file), len(series), v))
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2)
+        return int(exc.code or 0)
+    if args.command == "classify":
+        for name in ("window", "hop", "air_gap"):
+            val = getattr(args, name)
+            if val is not None and not (math.isfinite(val) and val > 0):
+                print(f"rotor-monitor: error: --{name.replace('_', '-')}: expected a positive number, got {val!r}",
+                      file=sys.stderr)
+                return 2
+        if not math.isfinite(args.section_phase):
+            print(f"rotor-monitor: error: --section-phase: expected a finite angle in rad, got {args.section_phase!r}",
+                  file=sys.stderr)
+            return 2
+        try:
+            return cmd_classify(args)
+        except SeriesError as exc:
+            print(f"rotor-monitor: error: {exc}", file=sys.stderr)
+            return 2
+        except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error of ours
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (no flush error at exit)
+            return 0
+    return 2  # pragma: no cover (argparse requires a command)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+"""``rotor-twin orbit``: one parameter point on one page (time series, orbit and stator,
+Poincaré map, whirl spectrum), titled with its reference label."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from rotor_sim.model.groups import groups
+from rotor_sim.model.params import ParameterError, TwinParams
+
+from rotor_monitor.sweeps import figures as plots
+from rotor_monitor.sweeps.orbit_data import orbit_data
+from rotor_monitor.sweeps.reference_labels import reference_label
+from rotor_monitor.sweeps.scaling import to_si
+
+
+def add_args(sp: argparse.ArgumentParser) -> None:
+    sp.add_argument("--out", metavar="FILE", default=None, help="PNG to write (default orbit-<preset>.png)")
+    sp.add_argument("--transient", type=int, default=500, metavar="REV", help="revolutions discarded (default 500)")
+    sp.add_argument("--revs", type=int, default=400, metavar="REV", help="revolutions drawn (default 400)")
+    sp.add_argument("--state", default=None, metavar="U,V,DU,DV",
+                    help="initial state in units of c0 and c0*omega_s (default rest at the bearing centre)")
+    sp.add_argument("--record", type=int, default=1000, metavar="REV",
+                    help="revolutions of the reference label in the title (default 1000; 0 = no label)")
+
+
+def parse_state(text: str | None) -> np.ndarray | None:
+    if text is None:
+        return None
+    try:
+        z = np.array([float(s) for s in text.split(",")])
+    except ValueError:
+        raise ParameterError(f"--state: expected four numbers u,v,du,dv, got {text!r}") from None
+    if z.shape != (4,) or not np.all(np.isfinite(z)):
+        raise ParameterError(f"--state: expected four finite numbers u,v,du,dv, got {text!r}")
+    return z
+
+
+def run(p: TwinParams, source: str, args) -> int:
+    if args.revs < 8 or args.transient < 0 or args.record < 0:
+        raise ParameterError("--revs: at least 8; --transient, --record: >= 0")
+    if p.rotor.spin_speed_rad_s <= 0:
+        raise ParameterError("rotor.spin_speed_rad_s: an orbit figure needs a turning shaft")
+    z0 = parse_state(args.state)
+    s0 = None if z0 is None else to_si(z0, p)
+    label = (args.preset or "default") if not args.config else Path(args.config).stem
+    out = Path(args.out) if args.out else Path(f"orbit-{label}.png")
+    od = orbit_data(p, s0, n_transient=args.transient, n_rev=args.revs)
+    g = groups(p)
+    text = ""
+    if args.record > 0:
+        lab = reference_label(p, s0, n_transient=args.transient, n_record=args.record, n_dense=50)
+        text = (f"reference label: {lab.name} (λ = {lab.lyapunov:+.4f}/τ, period error {lab.period_error:.1e}, "
+                f"max r/c0 {lab.rho_max:.3f}, contact {100 * lab.contact_fraction:.0f} %)")
+        print(f"reference label: {lab.name}; lambda = {lab.lyapunov:+.5f} 1/tau ({lab.lyapunov_per_s:+.3f} 1/s); "
+              f"rho_max = {lab.rho_max:.4f}; contact fraction = {lab.contact_fraction:.3f}")
+    title = (f"{label} ({p.controller.mode}): Ω̄ = {g.Omega:.4f} (σ = {g.sigma:+.4f}), f = {g.f:g}, λ1 = {g.lambda1:g}, "
+             f"μ = {g.mu:.3g}, μ_r = {g.mu_r:g}, δ = {g.delta:.3g}, Γ = {g.Gamma:.3g}, p = {g.p:.3g}, d = {g.d:.3g}\n"
+             + text)
+    plots.orbit_figure(od, out, title)
+    print(f"wrote {out}")
+    return 0

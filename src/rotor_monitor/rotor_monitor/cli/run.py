@@ -1,0 +1,201 @@
+"""``rotor-twin run``: the three nodes as separate processes over DDS, headless, bounded.
+
+Writes into the output directory: ``params.yaml`` (the ROS 2 parameters file every node was
+given), ``logs/<node>.log``, ``sim_stats.json``, ``monitor_summary.json`` and
+``summary.json`` (what is printed at the end); unless recording is off, the monitor's
+rosbag2 bag ``bag/`` and its Rerun recording ``twin.rrd`` (docs/RECORDING.md).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import time
+from pathlib import Path
+
+import yaml
+from rotor_sim.analysis.linear import stability
+from rotor_sim.model.params import ROS_WILDCARD, ParameterError, TwinParams, to_ros_yaml
+
+from rotor_monitor.cli.params import json_safe
+from rotor_monitor.launch.supervisor import NodeProcess, Supervisor, isolated_env, node_argv
+
+NODES = (  # (name, module): started in this order, the simulator last
+    ("rotor_controller", "rotor_controller.controller_node"),
+    ("rotor_monitor", "rotor_monitor.monitor_node"),
+    ("rotor_sim", "rotor_sim.sim_node"),
+)
+
+
+def prepare_out_dir(out: Path) -> Path:
+    """Create the output directory, or fail before anything starts if it cannot be written."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ParameterError(f"--out {out}: cannot write there ({exc.strerror})") from None
+    return out
+
+
+def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_up_s: float,
+                 record: bool = True, rerun: str = "save") -> dict:
+    monitor = {"summary_file": str(out / "monitor_summary.json"), "rerun": rerun,
+               "rerun_file": str(out / RRD_FILE) if rerun == "save" else "", "nice": 0 if lockstep else 10}
+    sim = {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
+           "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json")}
+    if record:
+        monitor["record_dir"] = str(out / BAG_DIR)
+        sim["wait_answer_readers"] = 2  # this simulator and the recording monitor: no answer goes unrecorded
+        if lockstep:  # the loop does not wait for the monitor: give it 10 s of history to catch up from
+            sim["qos_depth"] = monitor["qos_depth"] = 10000
+            return {"rotor_sim": sim, "rotor_monitor": monitor, "rotor_controller": {"output_qos_depth": 10000}}
+    return {"rotor_sim": sim, "rotor_monitor": monitor}
+
+
+BAG_DIR, RRD_FILE = "bag", "twin.rrd"
+
+
+def _niced(name: str, lockstep: bool, record: bool) -> list[str]:
+    """Who yields the CPU: in real time the monitor (nice option), in a recorded lockstep run, whose
+    results do not depend on timing, the loop, so that the monitor it does not wait for keeps up."""
+    if lockstep and record and name != "rotor_monitor" and shutil.which("nice"):
+        return ["nice", "-n", "10"]
+    return []
+
+
+def check_outputs_free(out: Path, record: bool, rerun: str) -> None:
+    """Refuse, before anything starts, to write over the bag or the .rrd of an earlier run."""
+    bag = out / BAG_DIR
+    if record and bag.exists() and (not bag.is_dir() or any(bag.iterdir())):
+        raise ParameterError(f"--out {out}: {bag} already holds a bag; choose another --out (bags are never "
+                             "overwritten)")
+    if rerun == "save" and (out / RRD_FILE).exists():
+        raise ParameterError(f"--out {out}: {out / RRD_FILE} exists; choose another --out")
+
+
+def config_node_options(config: str | Path | None) -> dict:
+    """The node sections of a ``--config`` parameters file (``rotor_sim: ros__parameters: ...``),
+    which set node options the way ``ros2 run ... --params-file`` would."""
+    if not config:
+        return {}
+    doc = yaml.safe_load(Path(config).read_text()) or {}
+    names = [n for n, _ in NODES]
+    out = {}
+    for key, section in doc.items():
+        if key == ROS_WILDCARD:
+            continue
+        if key not in names:
+            raise ParameterError(f"{config}: section {key!r}: expected /** (twin parameters) or a node name "
+                                 f"({', '.join(names)})")
+        params = (section or {}).get("ros__parameters") if isinstance(section, dict) else None
+        if not isinstance(params, dict):
+            raise ParameterError(f"{config}: section {key!r}: expected a 'ros__parameters' mapping")
+        out[key] = params
+    return out
+
+
+def merged_node_options(from_file: dict, from_flags: dict) -> dict:
+    """Each node's options: the config file's, overridden by what the command line set."""
+    out = {name: dict(opts) for name, opts in from_file.items()}
+    for name, opts in from_flags.items():
+        out[name] = {**out.get(name, {}), **opts}
+    return out
+
+
+def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> Path:
+    """One ROS 2 parameters file: the twin's set under ``/**`` and each node's options."""
+    path = out / "params.yaml"
+    body = to_ros_yaml(p, header=f"# rotor twin run: parameters from {source}; SI units\n")
+    nodes = {name: {"ros__parameters": opts} for name, opts in options.items()}
+    path.write_text(body + yaml.safe_dump(nodes, sort_keys=False))
+    return path
+
+
+def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
+        run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
+        timeout_s: float | None = None, record: bool = True, rerun: str = "save",
+        config: str | Path | None = None) -> int:
+    report = stability(p)
+    if not report.stable and not allow_unstable:
+        raise ParameterError("the linearised loop is unstable: " + "; ".join(report.reasons)
+                             + " (use --allow-unstable to run anyway)")
+    out = prepare_out_dir(out)
+    check_outputs_free(out, record, rerun)
+    options = merged_node_options(config_node_options(config),
+                                  node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun))
+    params_file = write_params_file(p, out, options, source)
+    sup = Supervisor(isolated_env(domain_id))
+    nodes = {name: NodeProcess(name, _niced(name, lockstep, record) + node_argv(module, [params_file]),
+                               out / "logs" / f"{name}.log") for name, module in NODES}
+    interrupted = []
+
+    def on_signal(signum, _frame):
+        interrupted.append(signum)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    t0 = time.monotonic()
+    try:
+        for name, _ in NODES:
+            sup.start(nodes[name])
+        limit = timeout_s or (duration_s / rtf * 3 + 120 if not lockstep else duration_s * 100 + 120)
+        sim = nodes["rotor_sim"]
+        while not interrupted and sim.returncode is None and not sup.failed() and time.monotonic() - t0 < limit:
+            sup.wait_for(sim, 0.2)
+    finally:
+        sup.stop_all()
+        for s, h in old.items():
+            signal.signal(s, h)
+    wall = time.monotonic() - t0
+    summary = collect(out, nodes, wall, interrupted, lockstep, duration_s)
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
+    print_summary(summary, out)
+    return 0 if summary["ok"] else 1
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bool, duration_s: float) -> dict:
+    sim = _read_json(out / "sim_stats.json")
+    sim.pop("latencies_s", None)
+    mon = _read_json(out / "monitor_summary.json")
+    codes = {n: (node.returncode if node.returncode is not None else "killed") for n, node in nodes.items()}
+    failed = [n for n, node in nodes.items() if node.returncode not in (0, None) and not node.stopped_by_us]
+    sim_ok = nodes["rotor_sim"].returncode == 0 and not nodes["rotor_sim"].stopped_by_us
+    return {"ok": sim_ok and not failed and not interrupted, "mode": "lockstep" if lockstep else "real time",
+            "duration_s": duration_s, "wall_s": wall, "exit_codes": codes, "failed_nodes": failed,
+            "interrupted": bool(interrupted), "simulator": sim, "monitor": mon, "out_dir": str(out)}
+
+
+def print_summary(s: dict, out: Path) -> None:
+    sim, mon = s["simulator"], s["monitor"]
+    print(f"rotor-twin run ({s['mode']}): {sim.get('ticks', 0)} control periods in {s['wall_s']:.1f} s wall")
+    if sim:
+        print(f"  peak r/c0 {sim.get('rho_max', float('nan')):.4f}   rub periods {sim.get('rub_periods')}   "
+              f"unbounded {sim.get('unbounded')}")
+        print(f"  round trip p50 {sim.get('latency_p50_s', float('nan')) * 1e3:.3f} ms  p99 "
+              f"{sim.get('latency_p99_s', float('nan')) * 1e3:.3f} ms   missed periods {sim.get('missed_periods')}")
+    if mon:
+        print(f"  monitor: {mon.get('samples')} samples, rub fraction {mon.get('rub_fraction', 0):.4f}")
+        cls = mon.get("classification") or {}
+        if cls.get("last_class"):
+            period = f" (period {cls['last_period']})" if cls.get("last_period") else ""
+            print(f"  motion: {cls['last_class']}{period}, confidence {cls['last_confidence']:.2f}; "
+                  f"windows {cls['window_counts']}")
+    rec = mon.get("recording") or {}
+    if rec.get("bag"):
+        gaps = ", ".join(f"{t} {n}" for t, n in rec.get("missing", {}).items() if n) or "none"
+        print(f"  recorded {rec.get('received')} messages to {rec['bag']}; missing samples: {gaps}")
+    for name in s["failed_nodes"]:
+        print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
+    if s["interrupted"]:
+        print("  interrupted: every node was stopped")
+    print(f"  output: {out}{os.sep}")

@@ -1,0 +1,115 @@
+"""Sliding-window classification of a live sample stream (pure; used by ``monitor_node``).
+
+Samples arrive one control period at a time.  The buffer keeps the newest ``window_rev``
+shaft revolutions; every ``hop_rev`` revolutions the window is classified with
+:func:`classifier.classify_window`, exactly as ``rotor-monitor classify`` does offline, and
+the new Poincaré points (one per revolution, at the section phase) are handed out once each.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from rotor_monitor.motion import poincare
+from rotor_monitor.motion.classifier import HOP_REV, WINDOW_REV, WindowResult, classify_window
+from rotor_monitor.motion.series import SeriesError, make_series
+
+
+class LiveClassifier:
+    def __init__(self, air_gap_m: float, window_rev: float = WINDOW_REV, hop_rev: float = HOP_REV,
+                 phase0: float = 0.0, max_samples: int = 2_000_000):
+        if not (window_rev > 0 and hop_rev > 0):
+            raise ValueError(f"window_rev, hop_rev: expected > 0 revolutions, got {window_rev}, {hop_rev}")
+        self.air_gap_m = air_gap_m
+        self.window_rev = float(window_rev)
+        self.hop_rev = float(hop_rev)
+        self.phase0 = phase0
+        self.buf: deque[tuple] = deque(maxlen=max_samples)
+        self._next_phase = None  # shaft phase at which the next window is due
+        self._last_point_t = -math.inf
+        self.last: WindowResult | None = None
+
+    def add(self, t: float, x: float, y: float, vx: float, vy: float, phase: float) -> None:
+        """One sample: time (s), displacement (m), velocity (m/s), unwrapped shaft phase (rad)."""
+        if not all(map(math.isfinite, (t, x, y, vx, vy, phase))):
+            return
+        if self.buf and t <= self.buf[-1][0]:
+            return  # duplicates (resent samples) and out-of-order samples are ignored
+        self.buf.append((t, x, y, vx, vy, phase))
+        if self._next_phase is None:
+            self._next_phase = phase + 2 * math.pi * self.window_rev
+        span = 2 * math.pi * self.window_rev
+        while self.buf and self.buf[-1][5] - self.buf[0][5] > span:
+            self.buf.popleft()
+
+    def due(self) -> bool:
+        return bool(self.buf) and self._next_phase is not None and self.buf[-1][5] >= self._next_phase
+
+    def classify(self) -> tuple[WindowResult | None, np.ndarray, np.ndarray]:
+        """Classify the window now; returns (result or None, new section times, new points (m, complex))."""
+        self._next_phase = self.buf[-1][5] + 2 * math.pi * self.hop_rev
+        a = np.array(self.buf)
+        try:
+            s = make_series(a[:, 0], a[:, 1], a[:, 2], vx=a[:, 3], vy=a[:, 4], phase=a[:, 5],
+                            air_gap_m=self.air_gap_m)
+            slopes = poincare.node_slopes(s)
+            section = poincare.stroboscopic(s, self.phase0, slopes)
+            res = classify_window(s, self.phase0, section, slopes)
+        except (SeriesError, ValueError, FloatingPointError):
+            return None, np.empty(0), np.empty(0, complex)
+        new = section.t > self._last_point_t
+        if np.any(new):
+            self._last_point_t = float(section.t[new][-1])
+        self.last = res
+        return res, section.t[new], section.z[new]
+
+
+class StampJoiner:
+    """Joins the displacement, velocity and shaft messages of one sample by their stamp."""
+
+    PARTS = ("displacement", "velocity", "shaft")
+
+    def __init__(self, max_pending: int = 5000):
+        self.pending: dict[int, dict] = {}
+        self.max_pending = max_pending
+
+    def add(self, part: str, stamp_ns: int, values: tuple):
+        """Returns (stamp_ns, {part: values}) once all three parts of a sample are in, else None."""
+        d = self.pending.setdefault(stamp_ns, {})
+        d[part] = values
+        if len(d) == len(self.PARTS):
+            return stamp_ns, self.pending.pop(stamp_ns)
+        while len(self.pending) > self.max_pending:
+            self.pending.pop(next(iter(self.pending)))
+        return None
+
+
+class ClassHistory:
+    """Counts the live verdicts and keeps their changes, for the run summary."""
+
+    def __init__(self):
+        self.counts: dict[str, int] = {}
+        self.changes: deque[dict] = deque(maxlen=50)  # the newest changes (a long run must not grow)
+        self.n_changes = 0
+        self.last: WindowResult | None = None
+
+    def add(self, res: WindowResult) -> bool:
+        """Record a window's verdict; True when the class (or period) changed."""
+        key = res.cls if res.period is None else f"{res.cls}-{res.period}"
+        self.counts[key] = self.counts.get(key, 0) + 1
+        changed = self.last is None or (self.last.cls, self.last.period) != (res.cls, res.period)
+        if changed:
+            self.n_changes += 1
+            self.changes.append({"t_s": res.t_end, "class": res.cls, "period": res.period,
+                                 "confidence": res.confidence})
+        self.last = res
+        return changed
+
+    def summary(self) -> dict:
+        last = self.last
+        return {"last_class": last.cls if last else None, "last_period": last.period if last else None,
+                "last_confidence": last.confidence if last else None, "window_counts": self.counts,
+                "changes": list(self.changes), "changes_total": self.n_changes}

@@ -1,0 +1,302 @@
+"""A rosbag2 (Jazzy) compatible bag writer: ``DIR/NAME/NAME_0.mcap`` plus ``metadata.yaml`` (pure).
+
+The layout is what ``ros2 bag record -s mcap`` (rosbag2, Jazzy) leaves behind:
+
+* ``NAME_0.mcap``: profile ``ros2``; one ``ros2msg`` schema per message type holding the full
+  definition text (:mod:`.msg_defs`); one ``cdr`` channel per topic whose metadata carries
+  ``offered_qos_profiles`` (YAML text) and ``topic_type_hash``; messages with the receive time
+  as log time and the header stamp as publish time, in compressed chunks (zstd or lz4); a
+  metadata record ``rosbag2`` (``serialized_metadata``) written at close, plus any metadata
+  records of the caller (the twin stores its parameter set as ``rotor_twin_params``).
+* ``metadata.yaml``: ``rosbag2_bagfile_information`` version 9, written when the bag is
+  opened (so a recorder that is killed still leaves a directory tools recognise) and again,
+  complete, when it is closed.
+
+A chunk is closed when it reaches ``chunk_size`` bytes or when ``flush_interval_s`` passed
+since the last one (and the file is flushed to the OS then), so a killed recorder loses at
+most the messages of the last interval; :mod:`.bag_recovery` reads and rewrites such a file.
+Serialized messages go in as bytes: this module does not import rclpy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.writer import CompressionType, Writer
+
+from rotor_monitor.record import msg_defs
+
+METADATA_VERSION = 9
+ROS_DISTRO = "jazzy"
+LIBRARY = "rotor_twin bag_writer (mcap-python)"
+COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
+
+
+class BagExistsError(FileExistsError):
+    """The bag directory exists and is not empty (rosbag2 refuses to overwrite a bag too)."""
+
+
+# -- metadata.yaml ----------------------------------------------------------------------------
+_PLAIN = re.compile(r"^[A-Za-z_/][A-Za-z0-9_./\-]*$")
+_RESERVED = {"true", "false", "yes", "no", "on", "off", "null", "y", "n"}
+
+
+def _scalar(v) -> str:
+    if v is None:
+        return "~"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    s = str(v)
+    if _PLAIN.match(s) and s.lower() not in _RESERVED:
+        return s
+    return json.dumps(s)  # a YAML double-quoted scalar
+
+
+def emit_yaml(obj, indent: int = 0) -> str:
+    """Block-style YAML laid out as yaml-cpp writes rosbag2's metadata (sequences indented)."""
+    return "\n".join(_lines(obj, indent)) + "\n"
+
+
+def _lines(obj, indent: int) -> list[str]:
+    pad = " " * indent
+    out: list[str] = []
+    if isinstance(obj, Mapping):
+        for k, v in obj.items():
+            if isinstance(v, (Mapping, list, tuple)) and v:
+                out.append(f"{pad}{k}:")
+                out += _lines(v, indent + 2)
+            elif isinstance(v, (list, tuple)):
+                out.append(f"{pad}{k}: []")
+            elif isinstance(v, Mapping):
+                out.append(f"{pad}{k}: ~")
+            else:
+                out.append(f"{pad}{k}: {_scalar(v)}")
+    elif isinstance(obj, (list, tuple)):
+        for item in obj:
+            if isinstance(item, (Mapping, list, tuple)) and item:
+                body = _lines(item, indent + 2)
+                out.append(f"{pad}- " + body[0][indent + 2:])
+                out += body[1:]
+            elif isinstance(item, (Mapping, list, tuple)):
+                out.append(f"{pad}- []" if isinstance(item, (list, tuple)) else f"{pad}- ~")
+            else:
+                out.append(f"{pad}- {_scalar(item)}")
+    else:
+        out.append(f"{pad}{_scalar(obj)}")
+    return out
+
+
+def _duration(ns: int | None) -> dict:
+    if ns is None or ns < 0 or ns >= 9223372036854775807:
+        return dict(INFINITE)
+    return {"sec": int(ns // 1_000_000_000), "nsec": int(ns % 1_000_000_000)}
+
+
+def qos_dict(profile) -> dict:
+    """An rclpy ``QoSProfile`` (duck-typed: no rclpy import) as rosbag2 v9 writes it."""
+
+    def name(policy) -> str:
+        return getattr(policy, "name", str(policy)).lower()
+
+    def dur(d) -> dict:
+        ns = getattr(d, "nanoseconds", None)
+        if ns is None and hasattr(d, "sec"):
+            ns = int(d.sec) * 1_000_000_000 + int(d.nsec)
+        return _duration(ns)
+
+    return {"history": name(profile.history), "depth": int(profile.depth), "reliability": name(profile.reliability),
+            "durability": name(profile.durability), "deadline": dur(profile.deadline),
+            "lifespan": dur(profile.lifespan), "liveliness": name(profile.liveliness),
+            "liveliness_lease_duration": dur(profile.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions)}
+
+
+def default_qos(depth: int = 1000, reliable: bool = True) -> dict:
+    """The profile the twin's publishers offer (reliable, volatile, keep last ``depth``)."""
+    return {"history": "keep_last", "depth": depth, "reliability": "reliable" if reliable else "best_effort",
+            "durability": "volatile", "deadline": dict(INFINITE), "lifespan": dict(INFINITE),
+            "liveliness": "automatic", "liveliness_lease_duration": dict(INFINITE),
+            "avoid_ros_namespace_conventions": False}
+
+
+# -- the writer -------------------------------------------------------------------------------
+@dataclass
+class _Topic:
+    name: str
+    type: str
+    channel_id: int
+    qos: list
+    type_hash: str
+    count: int = 0
+
+
+class BagWriter:
+    """Write one rosbag2 bag directory.  Use as a context manager: the file is always finished.
+
+    ``path`` is the bag directory (created; it must not hold anything yet).  ``custom_data``
+    (str -> str) goes into metadata.yaml; ``metadata_records`` ({name: {key: value}}) become
+    MCAP metadata records, written at once.
+    """
+
+    def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 1 << 20,
+                 flush_interval_s: float = 0.5, custom_data: Mapping[str, str] | None = None,
+                 metadata_records: Mapping[str, Mapping[str, str]] | None = None, clock=time.monotonic):
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression: {compression!r}; accepted: {', '.join(COMPRESSIONS)}")
+        if chunk_size < 1024:
+            raise ValueError(f"chunk_size: {chunk_size} B; accepted: >= 1024 B")
+        if not flush_interval_s > 0:
+            raise ValueError(f"flush_interval_s: {flush_interval_s}; accepted: > 0 s")
+        self.path = Path(path)
+        self.name = self.path.name
+        self.file_name = f"{self.name}_0.mcap"
+        self.compression = compression
+        self.chunk_size = int(chunk_size)
+        self.flush_interval_s = float(flush_interval_s)
+        self.custom_data = dict(custom_data or {})
+        self._records = {k: dict(v) for k, v in (metadata_records or {}).items()}
+        self._clock = clock
+        self.topics: dict[str, _Topic] = {}
+        self._schemas: dict[str, int] = {}
+        self.message_count = 0
+        self.first_ns: int | None = None
+        self.last_ns: int | None = None
+        self.opened_ns = time.time_ns()
+        self.chunks_flushed = 0
+        self._pending = 0
+        self._last_flush = clock()
+        self._fh = None
+        self._mcap: Writer | None = None
+        self.closed = False
+        self._open()
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def _open(self) -> None:
+        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
+            raise BagExistsError(f"{self.path}: exists and is not an empty directory; a bag is never overwritten")
+        self.path.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.path / self.file_name, "wb")
+        self._mcap = Writer(self._fh, chunk_size=self.chunk_size, compression=COMPRESSIONS[self.compression])
+        self._mcap.start(profile="ros2", library=LIBRARY)
+        for name, data in self._records.items():
+            self._mcap.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+        self._fh.flush()
+        self.write_metadata_yaml()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self, custom_data: Mapping[str, str] | None = None) -> None:
+        """Finish the MCAP file (summary, indexes, footer) and write the final metadata.yaml."""
+        if self.closed:
+            return
+        self.closed = True
+        if custom_data:
+            self.custom_data.update({str(k): str(v) for k, v in custom_data.items()})
+        try:
+            self._mcap.add_metadata("rosbag2", {"serialized_metadata": emit_yaml(self.metadata())})
+            self._mcap.finish()
+        finally:
+            self._fh.close()
+            self.write_metadata_yaml()
+
+    # -- topics and messages --------------------------------------------------------------
+    def add_topic(self, name: str, msg_type: str, qos_profiles: list[dict] | None = None,
+                  definition: str | None = None, type_hash: str | None = None) -> str:
+        """Register a topic (once; later calls are ignored) and return its name."""
+        if name in self.topics:
+            return name
+        if definition is None:
+            definition = msg_defs.full_definition(msg_type)
+        if type_hash is None:
+            type_hash = msg_defs.type_hash(msg_type)
+        qos = list(qos_profiles if qos_profiles is not None else [default_qos()])
+        schema_id = self._schemas.get(msg_type)
+        if schema_id is None:
+            schema_id = self._mcap.register_schema(msg_type, "ros2msg", definition.encode())
+            self._schemas[msg_type] = schema_id
+        channel_id = self._mcap.register_channel(name, "cdr", schema_id, {
+            "offered_qos_profiles": emit_yaml(qos) if qos else "[]\n", "topic_type_hash": type_hash})
+        self.topics[name] = _Topic(name, msg_type, channel_id, qos, type_hash)
+        return name
+
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """Append one serialized (CDR) message; times in nanoseconds (receive time, header stamp)."""
+        t = self.topics[topic]
+        log_time_ns = int(log_time_ns)
+        self._mcap.add_message(t.channel_id, log_time_ns, data,
+                               log_time_ns if publish_time_ns is None else int(publish_time_ns))
+        t.count += 1
+        self.message_count += 1
+        if self.first_ns is None or log_time_ns < self.first_ns:
+            self.first_ns = log_time_ns
+        if self.last_ns is None or log_time_ns > self.last_ns:
+            self.last_ns = log_time_ns
+        self._pending += 1
+        if self._clock() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def maybe_flush(self) -> bool:
+        """Close the open chunk when the flush interval passed (call it from a timer)."""
+        if self._pending and self._clock() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+            return True
+        return False
+
+    def flush(self) -> None:
+        """Close the open chunk now and hand everything to the OS."""
+        if self._pending:
+            self._mcap.flush()
+            self.chunks_flushed += 1
+        self._pending = 0
+        self._last_flush = self._clock()
+
+    # -- metadata -------------------------------------------------------------------------
+    def metadata(self) -> dict:
+        """``BagMetadata`` as rosbag2 (Jazzy, version 9) serialises it."""
+        start = self.first_ns if self.first_ns is not None else self.opened_ns
+        duration = (self.last_ns - self.first_ns) if self.first_ns is not None else 0
+        topics = [{"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": "cdr",
+                                      "offered_qos_profiles": t.qos, "type_description_hash": t.type_hash},
+                   "message_count": t.count} for t in self.topics.values()]
+        return {
+            "version": METADATA_VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": self.message_count,
+            "topics_with_message_count": topics,
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [self.file_name],
+            "files": [{"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": self.message_count}],
+            "custom_data": dict(self.custom_data),
+            "ros_distro": ROS_DISTRO,
+        }
+
+    def write_metadata_yaml(self) -> Path:
+        """Write ``metadata.yaml`` atomically (a reader never sees half a file)."""
+        path = self.path / "metadata.yaml"
+        tmp = path.with_suffix(".yaml.tmp")
+        tmp.write_text(emit_yaml({"rosbag2_bagfile_information": self.metadata()}))
+        os.replace(tmp, path)
+        return path
+
+    def summary(self) -> dict:
+        return {"path": str(self.path), "messages": self.message_count, "chunks": self.chunks_flushed,
+                "topics": {t.name: t.count for t in self.topics.values()}}

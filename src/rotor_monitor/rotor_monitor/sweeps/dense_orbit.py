@@ -1,0 +1,106 @@
+"""Densely sampled trajectories under the continuous PD law, for orbit figures and for the
+contact statistics of the reference labels.
+
+:func:`rotor_controller.offline.closed_loop.batch_poincare` returns one state per revolution; to see
+the orbit between sections (and whether it touches the stator between them) the same RK4
+kernel (``closed_loop.rk4_pd``, contact steps split at r = c0) is stepped here
+``steps_per_rev`` times per revolution and sampled every ``stride`` steps.  The shaft phase of
+every chunk is computed from the whole step count modulo one revolution, so it does not drift.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from rotor_controller.law.pd_law import law_vector
+from rotor_controller.offline.closed_loop import rk4_pd
+from rotor_sim.jit import njit, prange
+from rotor_sim.model.params import TwinParams
+from rotor_sim.physics.integrators import as_state
+from rotor_sim.physics.plant import N_PLANT, P_C0, pack_plant
+
+
+@njit
+def _dense(state, G, phi0, omega, steps_per_rev, stride, n_rev, P, out):
+    h = 2.0 * math.pi / (omega * steps_per_rev)
+    per_rev = steps_per_rev // stride
+    k = 0
+    for _ in range(n_rev):
+        for j in range(per_rev):
+            phi = phi0 + 2.0 * math.pi * (j * stride) / steps_per_rev
+            rk4_pd(state, G, phi, omega, 0.0, h, stride, P)
+            out[k, 0] = state[0]
+            out[k, 1] = state[1]
+            out[k, 2] = state[2]
+            out[k, 3] = state[3]
+            k += 1
+
+
+@njit(parallel=True)
+def _contact_stats(states, G, phi0, omega, steps_per_rev, n_rev, P, rho_max, contact):
+    """Per member: largest r/c0 and fraction of steps with r > c0, sampled at every step."""
+    for i in prange(states.shape[0]):
+        s = states[i].copy()
+        h = 2.0 * math.pi / (omega[i] * steps_per_rev)
+        c0 = P[i, P_C0]
+        big = 0.0
+        n_in = 0
+        for _ in range(n_rev):
+            for j in range(steps_per_rev):
+                phi = phi0[i] + 2.0 * math.pi * j / steps_per_rev
+                rk4_pd(s, G[i], phi, omega[i], 0.0, h, 1, P[i])
+                rr = math.sqrt(s[0] * s[0] + s[1] * s[1]) / c0
+                if not rr <= big:  # also propagates NaN
+                    big = rr
+                if rr > 1.0:
+                    n_in += 1
+        rho_max[i] = big
+        contact[i] = n_in / (n_rev * steps_per_rev)
+        states[i, 0] = s[0]
+        states[i, 1] = s[1]
+        states[i, 2] = s[2]
+        states[i, 3] = s[3]
+
+
+def dense_orbit(p: TwinParams, state0, n_rev: int, steps_per_rev: int = 400, samples_per_rev: int = 100,
+                phase0: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate ``n_rev`` revolutions from ``state0`` (SI) sampled ``samples_per_rev`` times per
+    revolution (must divide ``steps_per_rev``).
+
+    Returns ``(t, states)``: t (n,) in s after the start (first sample one stride in), states
+    (n, 4) SI.  ``states[samples_per_rev - 1 :: samples_per_rev]`` are the Poincaré points.
+    """
+    if steps_per_rev % samples_per_rev:
+        raise ValueError(f"samples_per_rev {samples_per_rev} must divide steps_per_rev {steps_per_rev}")
+    stride = steps_per_rev // samples_per_rev
+    phi = p.numerics.poincare_phase_rad if phase0 is None else phase0
+    s = as_state(state0)
+    om = p.rotor.spin_speed_rad_s
+    out = np.empty((n_rev * samples_per_rev, 4))
+    _dense(s, law_vector(p), float(phi), om, int(steps_per_rev), int(stride), int(n_rev), pack_plant(p), out)
+    t = (np.arange(out.shape[0]) + 1) * stride * 2.0 * math.pi / (om * steps_per_rev)
+    return t, out
+
+
+def contact_stats(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int = 400,
+                  phase0=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each point, ``n_rev`` revolutions from its state (SI, (N, 4)) in parallel, checked at
+    every RK4 step: ``(rho_max, contact_fraction, final_states)``.
+
+    Sampling at every step of 2π/steps_per_rev of shaft phase under-reads the peak of a smooth
+    whirl by at most (π/steps_per_rev)²/2 relative (3e-5 at 400 steps); contact shorter than a
+    step can be missed, which is why a grazing threshold is applied by the caller.
+    """
+    n = len(points)
+    P = np.stack([pack_plant(q) for q in points]).reshape(n, N_PLANT)
+    G = np.stack([law_vector(q) for q in points])
+    om = np.array([q.rotor.spin_speed_rad_s for q in points])
+    if phase0 is None:
+        phase0 = np.array([q.numerics.poincare_phase_rad for q in points])
+    phi = np.broadcast_to(np.asarray(phase0, dtype=np.float64), (n,)).copy()
+    s = np.array(states0, dtype=np.float64).reshape(n, 4).copy()
+    rho_max = np.empty(n)
+    frac = np.empty(n)
+    _contact_stats(s, G, phi, om, int(steps_per_rev), int(n_rev), P, rho_max, frac)
+    return rho_max, frac, s

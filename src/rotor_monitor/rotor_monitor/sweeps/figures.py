@@ -1,0 +1,153 @@
+"""Figures of the analysis commands (matplotlib, Agg backend: no display needed).
+
+* :func:`bifurcation_figure`: Poincaré radius r/c0 against the swept group, points coloured by
+  class, sweep up and sweep down in different markers, the air gap r/c0 = 1 marked.
+* :func:`orbit_figure`: one parameter point on one page: time series, orbit with the stator
+  circle, Poincaré map and amplitude spectrum.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+#: colours of the classes (reference labels and, when used, the window classifier's)
+CLASS_COLOURS = {
+    "periodic-1": "#1f77b4",
+    "periodic-2": "#17becf",
+    "periodic-n": "#2ca02c",  # n >= 3
+    "quasi-periodic": "#ff7f0e",
+    "chaotic": "#d62728",
+    "unresolved": "#7f7f7f",
+    "unbounded": "#000000",
+}
+MARKERS = {"up": ("^", 9), "down": ("v", 9)}
+
+GROUP_LABELS = {
+    "sigma": r"detuning $\sigma = \bar\Omega - \omega_x$", "Omega": r"$\bar\Omega = \Omega/\omega_s$",
+    "f": r"eccentricity $f = e/c_0$", "lambda1": r"asymmetry $\lambda_1$", "lambda3": r"asymmetry $\lambda_3$",
+    "p": r"proportional gain $p = k_p c_0/I_0$", "d": r"derivative gain $d = k_d c_0 \omega_s/I_0$",
+    "mu": r"damping $\mu$", "mu_r": r"friction $\mu_r$", "alpha": r"cubic stiffness $\alpha$",
+    "beta": r"contact stiffness $\beta$", "Gamma": r"bearing group $\Gamma$", "delta": r"sag $\delta$",
+}
+
+
+def class_key(name: str) -> str:
+    """Colour key of a label name (``periodic-7`` → ``periodic-n``)."""
+    if name.startswith("periodic-"):
+        n = int(name.split("-")[1])
+        return name if n <= 2 else "periodic-n"
+    return name if name in CLASS_COLOURS else "unresolved"
+
+
+def bifurcation_figure(result, path, title: str = "", names=None, rho_clip: float = 3.0):
+    """Draw a :class:`~rotor_monitor.sweeps.bifurcation.SweepResult` to ``path`` (PNG).
+
+    ``names`` (n_branch, N) overrides the class of each point (default: the reference labels);
+    radii above ``rho_clip`` are drawn at the clip line (unbounded points)."""
+    names = result.names() if names is None else np.asarray(names)
+    fig, ax = plt.subplots(figsize=(11.5, 5.6), dpi=110)
+    seen = set()
+    for b, d in enumerate(result.directions):
+        marker, _ = MARKERS.get(d, ("o", 6))
+        for k, v in enumerate(result.values):
+            r = result.rho[b, k]
+            r = np.where(np.isfinite(r), np.minimum(r, rho_clip), rho_clip)
+            key = class_key(str(names[b, k]))
+            lab = None
+            if (key, d) not in seen:
+                seen.add((key, d))
+                lab = f"{'periodic-n, n ≥ 3' if key == 'periodic-n' else key} ({d})"
+            off = (0.18 if d == "down" else -0.18) * _step(result.values) if len(result.directions) > 1 else 0.0
+            ax.scatter(np.full(r.shape, v + off), r, s=4 if d == "up" else 5, marker=marker, linewidths=0,
+                       color=CLASS_COLOURS[key], alpha=0.8, label=lab)
+    ax.axhline(1.0, color="k", lw=1.0, ls="--")
+    ax.annotate("air gap r/c0 = 1 (stator)", xy=(0.005, 1.0), xycoords=("axes fraction", "data"), fontsize=8,
+                va="bottom")
+    ax.set_xlabel(GROUP_LABELS.get(result.param, result.param))
+    ax.set_ylabel(r"Poincaré radius $r/c_0$ (one point per revolution)")
+    ax.set_ylim(*_rho_limits(result.rho, rho_clip))
+    ax.set_title(title or f"bifurcation diagram: {result.param} ({result.mode})", fontsize=9)
+    handles, labels = ax.get_legend_handles_labels()
+    order = sorted(range(len(labels)), key=lambda i: labels[i])
+    ax.legend([handles[i] for i in order], [labels[i] for i in order], fontsize=7, markerscale=3,
+              loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9, title="class (sweep)",
+              title_fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def _rho_limits(rho: np.ndarray, clip: float) -> tuple[float, float]:
+    """y-limits: from 0 for wide ranges, magnified onto the data (and the air gap) when every
+    radius lies in a narrow band, as in a magnified regime window."""
+    r = np.where(np.isfinite(rho), np.minimum(rho, clip), clip)
+    lo, hi = float(np.min(r)), float(np.max(r))
+    if lo > 0.5 * hi:
+        lo, hi = min(lo, 1.0), max(hi, 1.0)
+        pad = 0.08 * (hi - lo) + 1e-3
+        return lo - pad, hi + pad
+    return 0.0, max(1.1, hi) * 1.03
+
+
+def _step(values) -> float:
+    v = np.asarray(values, dtype=float)
+    return float(np.min(np.diff(v))) if v.size > 1 else 0.0
+
+
+def orbit_figure(orbit, path, title: str = ""):
+    """Draw an :class:`~rotor_monitor.sweeps.orbit_data.OrbitData` to ``path`` (PNG): time series,
+    orbit with the stator circle, Poincaré map and spectrum."""
+    fig, axs = plt.subplots(2, 2, figsize=(11, 8.5), dpi=110)
+    ts, ax_orb, ax_pm, ax_sp = axs[0, 0], axs[0, 1], axs[1, 0], axs[1, 1]
+    n_show = min(orbit.u.size, orbit.samples_per_rev * orbit.revs_shown)
+    rev = orbit.rev[-n_show:]
+    tu = ts.twinx()
+    tu.plot(rev, orbit.u[-n_show:], lw=0.6, color="0.6", label="u = x/c0 (right axis)")
+    tu.set_ylabel("u = x/c0", color="0.45")
+    ts.plot(rev, np.hypot(orbit.u, orbit.v)[-n_show:], lw=1.0, color="#1f77b4", label="r/c0")
+    ts.axhline(1.0, color="k", lw=0.8, ls="--", label="stator r = c0")
+    ts.set_zorder(tu.get_zorder() + 1)
+    ts.patch.set_visible(False)
+    ts.set_xlabel("shaft revolutions")
+    ts.set_ylabel("r/c0")
+    ts.set_title(f"time series (last {orbit.revs_shown} revolutions)", fontsize=9)
+    ts.legend(fontsize=7, loc="lower left")
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax_orb.plot(np.cos(th), np.sin(th), color="k", lw=1.2, label="stator r = c0")
+    ax_orb.plot(orbit.u, orbit.v, lw=0.4, color="#1f77b4", alpha=0.8, label="orbit")
+    ax_orb.set_aspect("equal")
+    lim = max(1.1, float(np.nanmax(np.abs(np.r_[orbit.u, orbit.v]))) * 1.05)
+    ax_orb.set_xlim(-lim, lim)
+    ax_orb.set_ylim(-lim, lim)
+    ax_orb.set_xlabel("u = x/c0")
+    ax_orb.set_ylabel("v = y/c0")
+    ax_orb.set_title("orbit (disk centre) and stator", fontsize=9)
+    ax_orb.legend(fontsize=7, loc="upper right")
+    ax_pm.scatter(orbit.section[:, 0], orbit.section[:, 1], s=3, color="#d62728")
+    ax_pm.set_xlabel("u = x/c0")
+    ax_pm.set_ylabel("v = y/c0")
+    ax_pm.set_title(f"Poincaré map ({orbit.section.shape[0]} revolutions, phase {orbit.phase0:.2f} rad)", fontsize=9)
+    ax_pm.grid(alpha=0.3)
+    ax_sp.semilogy(orbit.freq_over_spin, np.maximum(orbit.amplitude, 1e-12), lw=0.7)
+    ax_sp.set_xlim(-3, 3)
+    top = float(np.nanmax(orbit.amplitude)) if orbit.amplitude.size else 1.0
+    ax_sp.set_ylim(max(top * 1e-7, 1e-12), top * 3)
+    ax_sp.set_xlabel(r"frequency / spin frequency $\omega/\Omega$  (> 0 forward whirl, < 0 backward)")
+    ax_sp.set_ylabel("amplitude of u + i v (c0)")
+    ax_sp.set_title("whirl spectrum (Hann window)", fontsize=9)
+    ax_sp.grid(alpha=0.3, which="both")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

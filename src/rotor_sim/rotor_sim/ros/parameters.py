@@ -1,0 +1,160 @@
+"""ROS 2 parameter glue shared by the three nodes (imports rclpy; not part of the core).
+
+Every field of :class:`~rotor_sim.model.params.TwinParams` is declared as ``section.field`` with
+its description, unit and range taken from the one table in :mod:`rotor_sim.model.params`, so the
+YAML file the nodes get with ``--params-file`` is the same file :func:`load_params` reads.
+Node options are declared with :func:`declare_options` from a small table of their own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from rotor_sim.model.params import ParameterError, TwinParams, describe_range, field_specs, from_flat
+
+
+def _descriptor(desc: str, unit: str, accepted: str, lo=None, hi=None, kind=float, read_only=False):
+    # dynamic typing: the type is checked by the node's own callback, which names the parameter and
+    # what it accepts (rclpy's check says only "Wrong parameter type"), and takes an integer for a
+    # double (`ros2 param set /rotor_sim rotor.spin_speed_rad_s 400`)
+    d = ParameterDescriptor(description=f"{desc} [{unit}]" if unit else desc,
+                            additional_constraints=f"accepted: {accepted}", read_only=read_only,
+                            dynamic_typing=True)
+    if kind is float and lo is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    elif kind is int and lo is not None and not isinstance(lo, bool):
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    return d
+
+
+def declare_twin_params(node: Node, defaults: TwinParams | None = None) -> TwinParams:
+    """Declare every twin parameter on ``node`` and return the validated set it was given."""
+    defaults = defaults or TwinParams()
+    flat = defaults.flat()
+    for section, f in field_specs():
+        name = f"{section}.{f.name}"
+        m = f.metadata
+        kind = type(flat[name])
+        _declare(node, name, flat[name], _descriptor(
+            m["description"], m["unit"], describe_range(f), m["lo"], m["hi"], kind), describe_range(f))
+    values = {name: node.get_parameter(name).value for name in flat}
+    return from_flat(values)
+
+
+def _declare(node: Node, name: str, default, descriptor, accepted: str) -> None:
+    """declare_parameter, turning rclpy's type/range exceptions into a ParameterError."""
+    try:
+        node.declare_parameter(name, default, descriptor)
+    except Exception as exc:  # rclpy raises several exception types here
+        raise ParameterError(f"{name}: {exc.__class__.__name__}: {exc}; expected {type(default).__name__}, "
+                             f"accepted: {accepted}") from None
+
+
+@dataclass(frozen=True)
+class Option:
+    """A node option: name, default, unit, description, (lo, hi) or choices."""
+
+    name: str
+    default: Any
+    unit: str
+    description: str
+    lo: Any = None
+    hi: Any = None
+    choices: tuple | None = None
+
+    def accepted(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(map(str, self.choices))
+        if self.lo is not None:
+            return f"[{self.lo}, {self.hi}] {self.unit}".rstrip()
+        return "any"
+
+    def check(self, value) -> str | None:
+        """None when ``value`` is acceptable, else the reason."""
+        want = type(self.default)
+        if want is list:  # a fixed-length vector of finite numbers (rclpy gives array.array)
+            return self._check_vector(value)
+        if want is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if type(value) is not want:
+            return (f"{self.name}: expected {want.__name__}, got {type(value).__name__} {value!r}; "
+                    f"accepted: {self.accepted()}")
+        if self.choices and value not in self.choices:
+            return f"{self.name}: got {value!r}; accepted: {self.accepted()}"
+        if self.lo is not None and not (self.lo <= value <= self.hi):
+            return f"{self.name}: {value!r} is out of range; accepted: {self.accepted()}"
+        return None
+
+
+    def _check_vector(self, value) -> str | None:
+        n = len(self.default)
+        try:
+            vec = [float(v) for v in value] if not isinstance(value, (str, bytes, bool)) else None
+        except (TypeError, ValueError):
+            vec = None
+        if vec is None or len(vec) != n or not all(math.isfinite(v) for v in vec):
+            return f"{self.name}: expected {n} finite numbers ({self.unit}), got {value!r}"
+        if self.lo is not None and not all(self.lo <= v <= self.hi for v in vec):
+            return f"{self.name}: {vec!r} is out of range; accepted: each in {self.accepted()}"
+        return None
+
+
+def declare_options(node: Node, options: Iterable[Option]) -> dict[str, Any]:
+    """Declare node options, check the values given at start-up, return them by name."""
+    out = {}
+    for o in options:
+        kind = type(o.default)
+        _declare(node, o.name, o.default, _descriptor(o.description, o.unit, o.accepted(), o.lo, o.hi, kind),
+                 o.accepted())
+        value = node.get_parameter(o.name).value
+        reason = o.check(value)
+        if reason:
+            raise ParameterError(reason)
+        out[o.name] = [float(v) for v in value] if kind is list else value
+    return out
+
+
+def on_set_validator(node: Node, options: Iterable[Option], current: Callable[[], TwinParams],
+                     live_twin: frozenset[str], apply: Callable[[TwinParams, dict[str, Any]], str | None]):
+    """Install a set-parameters callback that validates and applies changes, or says why not.
+
+    ``live_twin`` names the twin parameters that may change while running; ``apply`` gets the
+    candidate set and the changed options, and returns a reason to refuse or None.
+    """
+    by_name = {o.name: o for o in options}
+
+    def callback(params: list[Parameter]) -> SetParametersResult:
+        twin_changes, opt_changes = {}, {}
+        for prm in params:
+            if prm.name in by_name:
+                reason = by_name[prm.name].check(prm.value)
+                if reason:
+                    return _refuse(node, reason)
+                opt_changes[prm.name] = prm.value
+            elif "." in prm.name and prm.name.split(".")[0] in TwinParams().to_dict():
+                if prm.name not in live_twin:
+                    live = ", ".join(sorted(live_twin)) or "none"
+                    return _refuse(node, f"{prm.name}: cannot change while running; live: {live}")
+                twin_changes[prm.name] = prm.value
+        try:
+            candidate = from_flat(twin_changes, base=current()) if twin_changes else current()
+        except ParameterError as exc:
+            return _refuse(node, str(exc))
+        reason = apply(candidate, opt_changes)
+        if reason:
+            return _refuse(node, reason)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(callback)
+
+
+def _refuse(node: Node, reason: str) -> SetParametersResult:
+    node.get_logger().warning(f"parameter change refused: {reason}")
+    return SetParametersResult(successful=False, reason=reason)

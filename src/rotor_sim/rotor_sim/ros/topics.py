@@ -1,0 +1,73 @@
+"""The one table of the twin's topics: name, message type, QoS, who publishes and who reads.
+
+The nodes, the recorder, replay, docs/TOPICS.md (checked by tests/docs/test_topic_docs.py) and
+the tests all take topic names from here; no other file spells one.  This module imports no
+rclpy: :func:`msg_class` and :func:`qos_profile` import it when called.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of the twin."""
+
+    name: str
+    type: str  # "pkg/msg/Name"
+    publishers: tuple[str, ...]
+    subscribers: tuple[str, ...]
+    per_sample: bool  # one message per control period, stamped with the sample time k·T
+    depth_option: str = "qos_depth"  # the node option that sets its history depth (reliable, volatile)
+
+    def __str__(self) -> str:
+        return self.name
+
+
+CLOCK = "/clock"
+DISPLACEMENT = "/rotor/displacement"
+VELOCITY = "/rotor/velocity"
+SHAFT = "/rotor/shaft"
+CONTACT = "/rotor/contact"
+COIL_CURRENTS = "/amb/coil_currents"
+COIL_CURRENTS_RAW = "/amb/coil_currents_raw"  # the fault relay's input (tests only)
+DIAGNOSTICS = "/diagnostics"
+MOTION = "/monitor/motion"
+POINCARE = "/monitor/poincare"
+
+_SIM, _CTRL, _MON = "rotor_sim", "rotor_controller", "rotor_monitor"
+
+#: Every topic of the twin, in the order the simulator publishes a sample, then the answer.
+TOPICS: dict[str, Topic] = {t.name: t for t in (
+    Topic(CLOCK, "rosgraph_msgs/msg/Clock", (_SIM,), (), True),
+    Topic(DISPLACEMENT, "geometry_msgs/msg/PointStamped", (_SIM,), (_CTRL, _MON), True),
+    Topic(VELOCITY, "geometry_msgs/msg/Vector3Stamped", (_SIM,), (_CTRL, _MON), True),
+    Topic(SHAFT, "sensor_msgs/msg/JointState", (_SIM,), (_MON,), True),
+    Topic(CONTACT, "geometry_msgs/msg/WrenchStamped", (_SIM,), (_MON,), True),
+    Topic(COIL_CURRENTS, "sensor_msgs/msg/JointState", (_CTRL,), (_SIM, _MON), True, "output_qos_depth"),
+    Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", (_SIM, _CTRL, _MON), (_MON,), False),
+    Topic(MOTION, "diagnostic_msgs/msg/DiagnosticArray", (_MON,), (_MON,), False),
+    Topic(POINCARE, "geometry_msgs/msg/PointStamped", (_MON,), (_MON,), False),
+)}
+#: The topics of the closed loop (simulator and controller), as the recorder records them.
+TWIN_TOPICS: dict[str, str] = {n: t.type for n, t in TOPICS.items() if _MON not in t.publishers or
+                               len(t.publishers) > 1}
+#: What the monitor itself publishes (live classification).
+MONITOR_TOPICS: dict[str, str] = {n: t.type for n, t in TOPICS.items() if t.publishers == (_MON,)}
+#: Topics published once per control period, stamped k·T.
+PER_SAMPLE_TOPICS = frozenset(n for n, t in TOPICS.items() if t.per_sample)
+
+
+def msg_class(type_name: str):
+    """The rclpy message class of ``pkg/msg/Name`` (imports the message package)."""
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def qos_profile(depth: int):
+    """The QoS of every twin topic: reliable, volatile, keep-last ``depth``."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=int(depth), reliability=ReliabilityPolicy.RELIABLE)

@@ -1,0 +1,156 @@
+"""The command line around recording (no DDS): ``rotor-twin run`` refuses to write over an earlier
+run's bag or .rrd before anything starts; ``to-rerun`` converts a bag; ``replay`` and ``to-rerun``
+refuse a truncated bag with the recovery hint; the monitor's options reach the nodes."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import pytest
+from rotor_monitor.cli import main as twin_cli
+from rotor_monitor.cli import run as cli_run
+from rotor_sim.model.params import ParameterError
+from support import rrd_tools
+from support.twin_bags import T, write_bag
+
+
+def test_run_refuses_an_existing_bag_before_starting(tmp_path, capsys):
+    out = tmp_path / "run"
+    write_bag(out / "bag", 3)
+    assert twin_cli.main(["run", "--duration", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "already holds a bag" in err and "choose another --out" in err
+    assert not (out / "params.yaml").exists() and not (out / "logs").exists()  # nothing started
+
+
+def test_run_refuses_an_existing_rrd(tmp_path):
+    (tmp_path / "twin.rrd").write_bytes(b"")
+    with pytest.raises(ParameterError, match="twin.rrd exists"):
+        cli_run.check_outputs_free(tmp_path, record=True, rerun="save")
+    cli_run.check_outputs_free(tmp_path, record=True, rerun="off")  # not written: fine
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_run_refuses_an_unwritable_out(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir(mode=0o500)
+    with pytest.raises(ParameterError, match="cannot write"):
+        cli_run.prepare_out_dir(ro / "x")
+
+
+def test_monitor_options_of_a_run(tmp_path):
+    opts = cli_run.node_options(tmp_path, 1.0, True, 1.0, 0.0)
+    mon = opts["rotor_monitor"]
+    assert mon["record_dir"] == str(tmp_path / "bag") and mon["rerun"] == "save"
+    assert mon["rerun_file"] == str(tmp_path / "twin.rrd") and mon["nice"] == 0  # lockstep: the loop yields
+    assert cli_run._niced("rotor_sim", True, True) == ["nice", "-n", "10"]
+    assert not cli_run._niced("rotor_sim", False, True) and not cli_run._niced("rotor_monitor", True, True)
+    assert cli_run.node_options(tmp_path, 1.0, False, 1.0, 0.0)["rotor_monitor"]["nice"] == 10
+    off = cli_run.node_options(tmp_path, 1.0, True, 1.0, 0.0, record=False, rerun="off")["rotor_monitor"]
+    assert "record_dir" not in off and off["rerun"] == "off" and off["rerun_file"] == ""
+
+
+def test_the_monitor_records_every_twin_topic_by_default():
+    from rotor_monitor.monitor_node import OPTIONS
+    from rotor_monitor.record.topic_recorder import RECORDED_TOPICS
+
+    default = {o.name: o.default for o in OPTIONS}["record_topics"]
+    assert default.split(",") == list(RECORDED_TOPICS)
+
+
+def test_to_rerun_converts_a_bag(tmp_path, capsys):
+    write_bag(tmp_path / "bag", 400)
+    assert twin_cli.main(["to-rerun", str(tmp_path / "bag"), "--out", str(tmp_path / "b.rrd")]) == 0
+    assert "400 samples" in capsys.readouterr().out
+    assert rrd_tools.verify(tmp_path / "b.rrd").returncode == 0
+    rows = rrd_tools.rows(tmp_path / "b.rrd")
+    assert rows[("/displacement/x", "Scalars:scalars")] == rows[("/currents", "Scalars:scalars")] == 400
+
+
+def test_truncated_bag_is_refused_with_the_recovery_hint(tmp_path, capsys):
+    write_bag(tmp_path / "bag", 2000, chunk_size=8192)
+    f = tmp_path / "bag" / "bag_0.mcap"
+    os.truncate(f, f.stat().st_size - 40_000)
+    for argv in (["replay", str(tmp_path / "bag"), "--wait", "0"], ["to-rerun", str(tmp_path / "bag")]):
+        assert twin_cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert "truncated" in err and "complete chunks" in err and "bag_recovery" in err
+    assert not (tmp_path / "bag.rrd").exists()
+
+
+def test_replay_checks_its_arguments(tmp_path, capsys):
+    write_bag(tmp_path / "bag", 5)
+    assert twin_cli.main(["replay", str(tmp_path / "bag"), "--rate", "0"]) == 2
+    assert twin_cli.main(["replay", str(tmp_path / "bag"), "--topics", "/nope"]) == 2
+    assert "not in the bag" in capsys.readouterr().err
+    assert twin_cli.main(["replay", str(tmp_path / "missing")]) == 2
+
+
+@pytest.mark.ros
+def test_monitor_node_refuses_an_existing_bag(ros):
+    from rotor_sim.model.params import TwinParams
+    from support.ros_harness import write_params
+
+    write_bag(ros.tmp / "bag", 3)
+    params = write_params(ros.tmp / "params.yaml", TwinParams(),
+                          {"rotor_monitor": {"record_dir": str(ros.tmp / "bag")}})
+    ros.procs.node("monitor", "monitor", params)
+    assert ros.procs.wait("monitor", timeout=60) == 2
+    log = ros.procs.log("monitor")
+    assert "parameter error: record_dir:" in log and "never overwritten" in log
+
+
+@pytest.mark.ros
+def test_replay_selected_topics_with_a_made_up_clock(ros):
+    """--topics: only those are published; without /clock in the selection none is made up, but a bag
+    that has no /clock at all gets one from the header stamps."""
+    from rotor_monitor.cli.replay import replay
+    from rotor_monitor.record.bag_writer import BagWriter
+
+    write_bag(ros.tmp / "bag", 50)
+    out = replay(ros.tmp / "bag", rate=20.0, topics=["/rotor/displacement", "/rotor/shaft"], wait_s=0.0,
+                 domain_id=ros.domain_id, quiet=True)
+    assert out["published"] == {"/rotor/displacement": 50, "/rotor/shaft": 50} and out["loops"] == 1
+    from geometry_msgs.msg import PointStamped
+    from rosgraph_msgs.msg import Clock
+    from support.twin_bags import T0, T, cdr, sample_msgs
+
+    with BagWriter(ros.tmp / "noclock") as w:  # a bag without /clock
+        w.add_topic("/rotor/displacement", "geometry_msgs/msg/PointStamped")
+        for k in range(30):
+            w.write("/rotor/displacement", cdr(sample_msgs(k)["/rotor/displacement"]), T0 + k * T, k * T)
+    rec = ros.recorder({"/clock": Clock, "/rotor/displacement": PointStamped})
+    out = replay(ros.tmp / "noclock", rate=5.0, wait_s=20.0, domain_id=ros.domain_id, quiet=True)
+    assert out["published"] == {"/rotor/displacement": 30}
+    assert rec.wait_for(lambda r: len(r.get("/clock")) == 30 and len(r.get("/rotor/displacement")) == 30, 10)
+    assert [c.clock.sec * 10**9 + c.clock.nanosec for c in rec.get("/clock")] == [k * T for k in range(30)]
+
+
+@pytest.mark.ros
+def test_replay_loop_starts_the_bag_over_until_interrupted(ros):
+    """--loop: pass after pass, each with the bag's own stamps from sample 0 (the simulation time
+    starts over, as `ros2 bag play --loop` does); SIGINT ends it cleanly with the passes counted."""
+    import signal
+    import subprocess
+
+    from geometry_msgs.msg import PointStamped
+    from rotor_sim.ros.messages import ns_from_stamp
+
+    write_bag(ros.tmp / "bag", 40)  # 40 samples, 2 ms apart in log time: 80 ms a pass
+    rec = ros.recorder({"/rotor/displacement": PointStamped})
+    proc = subprocess.Popen([sys.executable, "-m", "rotor_monitor.cli.main", "replay", str(ros.tmp / "bag"), "--loop",
+                             "--topics", "/rotor/displacement", "--wait", "30", "--domain-id", str(ros.domain_id)],
+                            env=ros.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert rec.wait_for(lambda r: len(r.get("/rotor/displacement")) >= 3 * 40, 60)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    passes = int(out.split(" pass")[0].rsplit(", ", 1)[1])
+    assert passes >= 3, out
+    k = [ns_from_stamp(m.header.stamp) // T for m in rec.get("/rotor/displacement")]
+    assert k[:120] == [*range(40)] * 3  # every pass is the whole bag, in order, from sample 0

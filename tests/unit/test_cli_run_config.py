@@ -1,0 +1,42 @@
+"""``rotor-twin run --config FILE``: the file's node sections set node options as
+``--params-file`` would, the command's own flags win, and a bad section is refused by name."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+from rotor_monitor.cli import run as cli_run
+from rotor_sim.model.params import ParameterError, TwinParams, to_ros_yaml
+
+
+def config(tmp_path, nodes: dict) -> str:
+    path = tmp_path / "cfg.yaml"
+    path.write_text(to_ros_yaml(TwinParams()) + yaml.safe_dump(nodes))
+    return str(path)
+
+
+def test_node_sections_reach_the_params_file_and_flags_win(tmp_path):
+    cfg = config(tmp_path, {"rotor_sim": {"ros__parameters": {"answer_wait_periods": 2.0, "duration_s": 99.0}},
+                            "rotor_controller": {"ros__parameters": {"qos_depth": 3}}})
+    opts = cli_run.config_node_options(cfg)
+    assert opts == {"rotor_sim": {"answer_wait_periods": 2.0, "duration_s": 99.0},
+                    "rotor_controller": {"qos_depth": 3}}
+    merged = cli_run.merged_node_options(opts, cli_run.node_options(tmp_path, 5.0, False, 1.0, 0.0))
+    path = cli_run.write_params_file(TwinParams(), tmp_path, merged, "test")
+    doc = yaml.safe_load(path.read_text())
+    assert doc["rotor_sim"]["ros__parameters"]["answer_wait_periods"] == 2.0
+    assert doc["rotor_sim"]["ros__parameters"]["duration_s"] == 5.0  # --duration, not the file's 99
+    assert doc["rotor_controller"]["ros__parameters"]["qos_depth"] == 3
+
+
+@pytest.mark.parametrize("nodes,needle", [
+    ({"rotor_simulator": {"ros__parameters": {}}},
+     "section 'rotor_simulator': expected /** (twin parameters) or a node name (rotor_controller, rotor_monitor, "
+     "rotor_sim)"),
+    ({"rotor_sim": {"answer_wait_periods": 2.0}}, "section 'rotor_sim': expected a 'ros__parameters' mapping"),
+    ({"rotor_sim": 3}, "section 'rotor_sim': expected a 'ros__parameters' mapping"),
+])
+def test_a_bad_section_is_refused_by_name(tmp_path, nodes, needle):
+    with pytest.raises(ParameterError) as err:
+        cli_run.config_node_options(config(tmp_path, nodes))
+    assert needle in str(err.value)
