@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 import yaml
 from rotor_monitor.cli import run as cli_run
+from rotor_monitor.launch.params_file import write_params_file
 from rotor_sim.model.params import ParameterError, TwinParams, to_ros_yaml
 
 
@@ -22,7 +23,7 @@ def test_node_sections_reach_the_params_file_and_flags_win(tmp_path):
     assert opts == {"rotor_sim": {"answer_wait_periods": 2.0, "duration_s": 99.0},
                     "rotor_controller": {"qos_depth": 3}}
     merged = cli_run.merged_node_options(opts, cli_run.node_options(tmp_path, 5.0, False, 1.0, 0.0))
-    path = cli_run.write_params_file(TwinParams(), tmp_path, merged, "test")
+    path = write_params_file(tmp_path / "params.yaml", TwinParams(), merged, "test")
     doc = yaml.safe_load(path.read_text())
     assert doc["rotor_sim"]["ros__parameters"]["answer_wait_periods"] == 2.0
     assert doc["rotor_sim"]["ros__parameters"]["duration_s"] == 5.0  # --duration, not the file's 99

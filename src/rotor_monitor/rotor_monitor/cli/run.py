@@ -17,16 +17,11 @@ from pathlib import Path
 
 import yaml
 from rotor_sim.analysis.linear import stability
-from rotor_sim.model.params import ROS_WILDCARD, ParameterError, TwinParams, to_ros_yaml
+from rotor_sim.model.params import ROS_WILDCARD, ParameterError, TwinParams
 
 from rotor_monitor.cli.params import json_safe
+from rotor_monitor.launch.params_file import NODES, write_params_file
 from rotor_monitor.launch.supervisor import NodeProcess, Supervisor, isolated_env, node_argv
-
-NODES = (  # (name, module): started in this order, the simulator last
-    ("rotor_controller", "rotor_controller.controller_node"),
-    ("rotor_monitor", "rotor_monitor.monitor_node"),
-    ("rotor_sim", "rotor_sim.sim_node"),
-)
 
 
 def prepare_out_dir(out: Path) -> Path:
@@ -83,7 +78,7 @@ def config_node_options(config: str | Path | None) -> dict:
     if not config:
         return {}
     doc = yaml.safe_load(Path(config).read_text()) or {}
-    names = [n for n, _ in NODES]
+    names = list(NODES)
     out = {}
     for key, section in doc.items():
         if key == ROS_WILDCARD:
@@ -106,15 +101,6 @@ def merged_node_options(from_file: dict, from_flags: dict) -> dict:
     return out
 
 
-def write_params_file(p: TwinParams, out: Path, options: dict, source: str) -> Path:
-    """One ROS 2 parameters file: the twin's set under ``/**`` and each node's options."""
-    path = out / "params.yaml"
-    body = to_ros_yaml(p, header=f"# rotor twin run: parameters from {source}; SI units\n")
-    nodes = {name: {"ros__parameters": opts} for name, opts in options.items()}
-    path.write_text(body + yaml.safe_dump(nodes, sort_keys=False))
-    return path
-
-
 def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
         run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
         timeout_s: float | None = None, record: bool = True, rerun: str = "save",
@@ -127,10 +113,10 @@ def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path
     check_outputs_free(out, record, rerun)
     options = merged_node_options(config_node_options(config),
                                   node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun))
-    params_file = write_params_file(p, out, options, source)
+    params_file = write_params_file(out / "params.yaml", p, options, source)
     sup = Supervisor(isolated_env(domain_id))
     nodes = {name: NodeProcess(name, _niced(name, lockstep, record) + node_argv(module, [params_file]),
-                               out / "logs" / f"{name}.log") for name, module in NODES}
+                               out / "logs" / f"{name}.log") for name, module in NODES.items()}
     interrupted = []
 
     def on_signal(signum, _frame):
@@ -139,7 +125,7 @@ def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     t0 = time.monotonic()
     try:
-        for name, _ in NODES:
+        for name in NODES:
             sup.start(nodes[name])
         limit = timeout_s or (duration_s / rtf * 3 + 120 if not lockstep else duration_s * 100 + 120)
         sim = nodes["rotor_sim"]
