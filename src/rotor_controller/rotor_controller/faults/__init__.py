@@ -1,0 +1,1 @@
+"""Faults the test relay injects into the loop (answer delay and drops)."""

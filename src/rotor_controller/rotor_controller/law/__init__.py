@@ -1,0 +1,1 @@
+"""The control law: PD pole currents and the derivative filter."""

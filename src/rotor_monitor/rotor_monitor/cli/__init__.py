@@ -1,0 +1,1 @@
+"""The commands (`rotor-twin`, `rotor-monitor`): one module per command."""

@@ -1,0 +1,1 @@
+"""Starting the nodes as a run does: the parameters file and the process supervisor."""

@@ -1,0 +1,1 @@
+"""What the monitor node runs without rclpy: live classifier, growth watch, loop summary."""

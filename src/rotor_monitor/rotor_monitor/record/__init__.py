@@ -1,0 +1,1 @@
+"""Recording: the rosbag2 MCAP writer, reader and recovery, message definitions, the topic recorder."""

@@ -1,0 +1,1 @@
+"""Parameter sweeps: bifurcation, reference labels, dense orbits, window classes, figures."""

@@ -1,0 +1,1 @@
+"""Rerun: the recording and live streams of the twin."""

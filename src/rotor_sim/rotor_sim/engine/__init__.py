@@ -1,0 +1,1 @@
+"""The simulator without ROS: one control period at a time, real-time ticks, delay line, statistics, trajectories."""

@@ -1,0 +1,1 @@
+"""The parameter table (typed, SI, validated), the presets and the dimensionless groups."""

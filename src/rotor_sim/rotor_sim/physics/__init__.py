@@ -1,0 +1,1 @@
+"""The forces and the equations of motion: AMB and rub forces, plant, contact events, integrators, shaft."""

@@ -1,0 +1,58 @@
+"""What `rotor-twin run --lockstep --duration 10` gives on the `default` and `off` presets, pinned.
+
+Lockstep is deterministic (the simulator waits for the answer to every sample), so a
+restructuring of the code must leave these figures as they are: the per-topic message
+counts of the bag, the peak r/c0, the rub periods and the motion classes. They were taken
+from the run before the code was relaid out by concern (the same figures on both sides).
+/diagnostics is left out: its nodes publish it on a wall-clock timer.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rotor_sim.ros.topics import MOTION, PER_SAMPLE_TOPICS, POINCARE
+from support.ros_harness import fresh_domain_id
+
+pytestmark = pytest.mark.ros
+
+ROTOR_TWIN = Path(sys.executable).with_name("rotor-twin")
+SAMPLES = 10_001  # samples 0..10000 of 10 s at 1 kHz
+PINNED = {
+    # preset: (peak r/c0, rub periods, window counts)
+    "default": (0.5157675242854033, 0, {"transient": 1, "periodic-1": 15}),
+    "off": (1.148818646592976, 2120, {"chaotic": 1, "quasi-periodic": 15}),
+}
+# the same arithmetic on the same kind of machine gives the same bits; 1e-9 leaves room only for
+# a libm that rounds a last digit differently, far below any change of the physics
+RHO_RTOL = 1e-9
+
+
+@pytest.mark.parametrize("preset", sorted(PINNED))
+def test_lockstep_run_figures_are_pinned(preset, tmp_path):
+    out = tmp_path / "run"
+    env = dict(os.environ, RERUN_ANALYTICS="0")
+    res = subprocess.run([str(ROTOR_TWIN), "run", "--lockstep", "--duration", "10", "--preset", preset,
+                          "--out", str(out), "--domain-id", str(fresh_domain_id())],
+                         env=env, capture_output=True, text=True, timeout=400)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    assert s["ok"] is True
+    rho, rub, windows = PINNED[preset]
+    sim, mon = s["simulator"], s["monitor"]
+    assert sim["ticks"] == SAMPLES - 1
+    assert sim["rho_max"] == pytest.approx(rho, rel=RHO_RTOL)
+    assert mon["peak_rho"] == pytest.approx(rho, rel=RHO_RTOL)
+    assert sim["rub_periods"] == rub
+    assert mon["classification"]["window_counts"] == windows
+    topics = mon["recording"]["topics"]
+    for name in PER_SAMPLE_TOPICS:  # the simulator's topics and the controller's answers
+        assert topics[name]["received"] == SAMPLES, name
+        assert topics[name]["missing"] == 0 and topics[name]["duplicates"] == 0, name
+    assert topics[POINCARE]["received"] == 608  # the section points the live classifier published
+    assert topics[MOTION]["received"] == sum(windows.values())
