@@ -12,7 +12,7 @@ A. The cost of one kernel call of one revolution (what the Lyapunov renormalisat
 B. A continuation sweep of 16 points (preset off_quasi, Ω̄ = 0.8 … 1.55) with 200 + 300
    revolutions per point: ``both`` (up and down as parallel members of one batch) against
    ``up`` followed by ``down``, with the thread choice of the one-revolution calls measured
-   (``reference_labels.THREADS = "auto"``, the default) and fixed at 1 and at 2 threads.
+   (``sweep(..., threads="auto")``, the default) and fixed at 1 and at 2 threads.
 
 Timings are the best of 3 runs (load from other processes only adds time).
 """
@@ -70,11 +70,10 @@ def main() -> None:
     rows = []
     for rule, thr in (("threads measured (auto, the default)", "auto"), ("1 thread", 1),
                       (f"{nthreads} threads", nthreads)):
-        rl.THREADS = thr
-        t_both = best(lambda: sweep("Omega", vals, base, "both", **kw))
-        t_sep = best(lambda: (sweep("Omega", vals, base, "up", **kw), sweep("Omega", vals, base, "down", **kw)))
+        k = dict(kw, threads=thr)
+        t_both = best(lambda k=k: sweep("Omega", vals, base, "both", **k))
+        t_sep = best(lambda k=k: (sweep("Omega", vals, base, "up", **k), sweep("Omega", vals, base, "down", **k)))
         rows.append((rule, t_both, t_sep))
-    rl.THREADS = "auto"
     print(f"   load average before: {load0:.2f}, after: {os.getloadavg()[0]:.2f}")
     for rule, t_both, t_sep in rows:
         print(f"   {rule:40s} both: {t_both:6.2f} s   up then down: {t_sep:6.2f} s")

@@ -76,6 +76,7 @@ def test_whole_document_of_any_shape(doc):
        names=st.sampled_from([None, "right", "wrong"]))
 def test_coil_current_messages_of_any_content(effort, names):
     from rotor_sim.ros.messages import POLE_NAMES, currents_from_msg
+    from rotor_sim.ros.topics import COIL_CURRENTS
     from sensor_msgs.msg import JointState
 
     msg = JointState(effort=effort)
@@ -86,7 +87,7 @@ def test_coil_current_messages_of_any_content(effort, names):
     try:
         got = currents_from_msg(msg)
     except ValueError as exc:
-        assert "/amb/coil_currents" in str(exc)
+        assert COIL_CURRENTS in str(exc)
         return
     assert len(got) == 4 and all(math.isfinite(c) for c in got)
 

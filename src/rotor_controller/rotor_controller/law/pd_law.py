@@ -51,13 +51,5 @@ class SampledPD:
         self.G = np.asarray(G, dtype=np.float64)
         self.line = DelayLine(delay, np.full(4, self.G[0]))
 
-    @property
-    def delay(self) -> int:
-        return self.line.delay
-
-    def command(self, state) -> np.ndarray:
-        """Currents computed from a sample, without the delay line."""
-        return pole_currents(state, self.G)
-
     def sample(self, state) -> np.ndarray:
-        return self.line.push(self.command(state))
+        return self.line.push(pole_currents(state, self.G))

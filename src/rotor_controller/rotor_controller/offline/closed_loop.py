@@ -10,8 +10,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from rotor_sim.engine.trajectory import Trajectory
 from rotor_sim.model.params import TwinParams
@@ -76,14 +74,19 @@ def simulate_continuous(p: TwinParams, state0=None, n_periods: int = 1000, phase
 
 
 def simulate_sampled(p: TwinParams, state0=None, n_periods: int = 1000, phase0: float = 0.0,
-                     delay: int | None = None) -> Trajectory:
-    """Sampled-data PD loop with zero-order hold and ``delay`` periods (default from ``p``)."""
+                     delay: int | None = None, held_kernel=None) -> Trajectory:
+    """Sampled-data PD loop with zero-order hold and ``delay`` periods (default from ``p``).
+
+    ``held_kernel``: the RK4 kernel of a period with held currents, with the signature of
+    :data:`rotor_sim.physics.integrators.rk4_held` (the default; a benchmark passes another).
+    """
     ctl = SampledPD(law_vector(p), p.controller.delay_periods if delay is None else delay)
     h, n_sub, omega = p.numerics.step_s, p.substeps, p.rotor.spin_speed_rad_s
+    rk4 = rk4_held if held_kernel is None else held_kernel
 
     def period(k, s, phi, P):
         c = ctl.sample(s)
-        rk4_held(s, c, phi, omega, 0.0, h, n_sub, P)
+        rk4(s, c, phi, omega, 0.0, h, n_sub, P)
         return c
 
     return _run(p, state0, n_periods, phase0, period)
@@ -99,11 +102,9 @@ def batch_poincare(points: list[TwinParams], n_rev: int, steps_per_rev: int = 40
     npts = len(points)
     if npts == 0:
         raise ValueError("points: expected at least one parameter point")
-    omega = np.array([q.rotor.spin_speed_rad_s for q in points])
+    P, G, omega = batch_inputs(points)
     if np.any(omega <= 0):
         raise ValueError("points: every point needs rotor.spin_speed_rad_s > 0 for a Poincaré section")
-    P = np.stack([pack_plant(q) for q in points]).reshape(npts, N_PLANT)
-    G = np.stack([law_vector(q) for q in points])
     states = np.zeros((npts, 4)) if states0 is None else np.array(states0, dtype=np.float64).reshape(npts, 4)
     phi = np.broadcast_to(np.asarray(phase0, dtype=np.float64), (npts,)).copy()
     out = np.empty((npts, int(n_rev), 4))
@@ -111,6 +112,14 @@ def batch_poincare(points: list[TwinParams], n_rev: int, steps_per_rev: int = 40
     return out, states
 
 
-def revolution_period(p: TwinParams) -> float:
-    """One shaft revolution, 2π/Ω, in seconds."""
-    return 2.0 * math.pi / p.rotor.spin_speed_rad_s
+def batch_inputs(points: list[TwinParams]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The per-point inputs of :data:`batch_pd`: plant vectors P (N, N_PLANT), law vectors
+    G (N, 3) and spin speeds (N,) rad/s."""
+    P = np.stack([pack_plant(q) for q in points]).reshape(len(points), N_PLANT)
+    G = np.stack([law_vector(q) for q in points])
+    return P, G, np.array([q.rotor.spin_speed_rad_s for q in points])
+
+
+def poincare_phases(points: list[TwinParams]) -> np.ndarray:
+    """The section phase ``numerics.poincare_phase_rad`` of each point (N,) rad."""
+    return np.array([q.numerics.poincare_phase_rad for q in points])

@@ -1,8 +1,9 @@
 """Motion classifier: periodic-n, quasi-periodic, chaotic, transient or unbounded (pure).
 
-:func:`classify_window` judges one window of samples; :func:`classify_series` slides windows
-over a whole series and returns a :class:`Verdict`.  The rule is documented in
-docs/CLASSIFIER.md; every threshold is a named constant below with its reason.
+:func:`classify_window` measures one window of samples (docs/CLASSIFIER.md §2) and judges it
+by the rule of :mod:`.window_rule` (§3) with the return tolerance of :mod:`.tolerance`;
+:func:`classify_series` slides windows over a whole series and returns a :class:`Verdict`
+(§4).  :data:`CLASSES` and :class:`Evidence` are importable from here too.
 
 Units of the window: revolutions of the shaft when the shaft phase is known (``forced``);
 otherwise periods of the dominant spectral line ("dominant revolutions"), and the period n
@@ -19,156 +20,30 @@ import numpy as np
 from rotor_monitor.motion import poincare
 from rotor_monitor.motion.poincare import Section
 from rotor_monitor.motion.series import MotionSeries, SeriesError, make_series
-from rotor_monitor.motion.spectrum import SpectrumResult, analyse
+from rotor_monitor.motion.spectrum import analyse
+from rotor_monitor.motion.tolerance import longest_period, return_tolerance
+from rotor_monitor.motion.window_rule import CLASSES, Evidence, clip01, decide, envelope, kendall_tau, unbounded_growth
 from rotor_monitor.motion.zero_one import zero_one_test
 
-# -- windows --------------------------------------------------------------------------------
-#: Default window, revolutions.  128 holds >= 10 repetitions of the longest period named (12),
-#: so the long-lag return test (lag ≈ 64) spans >= 5 periods; it gives the 0-1 test 128 section
-#: points (n_cut = 12), on which the windows of tests/test_classifier_synthetic.py give
-#: K >= 0.97 when chaotic and K <= 0.22 when quasi-periodic (stroboscopic section; up to 0.56
-#: on crossing sections, where the broadband share decides); and a spectral resolution of
-#: Ω/128, so the lines of a period-12 family (Ω/12 apart) are 10.7 bins apart, more than a
-#: line's ±5 bins.  At the default rig's 65 Hz it is 2.0 s of data.
+__all__ = ["CLASSES", "HOP_REV", "WINDOW_REV", "Evidence", "Verdict", "WindowResult", "classify", "classify_series",
+           "classify_window"]
+
+# -- windows (docs/CLASSIFIER.md §4) ----------------------------------------------------------
+#: Default window, revolutions (§4: the reasons for 128).
 WINDOW_REV = 128
-#: Default hop, revolutions: a new verdict every 32 revolutions (0.5 s at 65 Hz), each sample
-#: seen by four windows.
+#: Default hop, revolutions: a new verdict every 32 revolutions (§4).
 HOP_REV = 32
-#: Shortest window accepted, revolutions (the 0-1 test needs 32 points, the period test 3
-#: repetitions: periods up to 10 are still found).
+#: Shortest window accepted, revolutions (§4, "The shortest window").
 MIN_WINDOW_REV = 32
-#: Without a shaft phase, the dominant line sets the window unit only if it holds at least
-#: 10 % of the power; on a continuous spectrum the strongest bin is a random feature.
+#: Without a shaft phase the dominant line sets the window unit only if it holds this share
+#: of the power (§1).
 DOMINANT_SHARE = 0.1
-#: Section points kept in each window's evidence (the latest ones; the count is complete).
+#: Section points kept in each window's evidence (the latest ones; the count is complete; §4 JSON).
 POINTS_IN_EVIDENCE = 64
-
-# -- periodicity ----------------------------------------------------------------------------
-#: Longest period looked for in general, revolutions (the periods the paper reports go up to 10).
-PERIOD_MAX = 12
-#: Longest period looked for when the return tolerance is at most LONG_PERIOD_TOL (clean data,
-#: e.g. the twin's own output, where rub windows hold orbits of period 13–59).  The chance that
-#: a torus section returns within the tolerance by accident at some lag n <= N grows like
-#: N × tolerance; at 1 % noise (tolerance ≈ 0.04) N = 12 is the limit, at 1e-2 N = 64 still
-#: leaves the long lag (>= 2 n for n > 12, :func:`poincare.find_period`) to reject the rest.
-PERIOD_MAX_LONG = 64
-LONG_PERIOD_TOL = 1e-2
-#: The return tolerance is adapted to each window (:func:`return_tolerance`): a period-n
-#: return distance (90th percentile of |P(j+n) − P(j)|, in orbit rms radii) must be below
-#: NOISE_MARGIN × RAYLEIGH_Q90 × e, where e is the estimated error of one section point: the
-#: white noise per sample (the spectrum's median bin) and the interpolation error bound of the
-#: lines, added in quadrature.  Two points with independent errors of rms e differ by a
-#: Rayleigh-distributed distance whose 90th percentile is √(2 ln 10) e = 2.15 e.  The margin 2
-#: puts the tolerance at twice the expected statistic (the 90th percentile of >= 32 pairs
-#: scatters by ~15 %): 1 % noise gives ≈ 0.043.
-RAYLEIGH_Q90 = float(np.sqrt(2 * np.log(10)))
-NOISE_MARGIN = 2.0
-#: Floor of the tolerance: 1e-4 of the orbit radius, for noise-free data.  The twin's settled
-#: periodic orbits repeat to 1e-12 of their radius in its dense output (section-locked
-#: samples), and the structure to be resolved there (light-rub chaos, period-n rub orbits, a
-#: torus just born from a period-1 orbit) starts at a few 1e-4; 8 decades above round-off
-#: leave room for orbits still settling at a Floquet multiplier close to 1.
-TOL_MIN = 1e-4
-#: Ceiling of the tolerance: 0.1 of the orbit radius, the closest a quasi-periodic section of
-#: the synthetic set comes to a period-n return away from a resonance.  Noise of 2.3 % of the
-#: orbit radius reaches it; periodic windows fail once the statistic itself (2.15 × noise)
-#: passes it, from ≈ 4.5 % (docs/CLASSIFIER.md §7: 8 of 8 right at 3 %, 4 of 8 at 5 %).
-TOL_MAX = 0.1
-#: Cluster radius for the cluster count (evidence), in units of the return tolerance: twice
-#: it, so the noisy repeats of one periodic point fall into one cluster.
+#: Cluster radius of the cluster count, in return tolerances (§3, "Cluster radius 2δ").
 CLUSTER_FACTOR = 2.0
-
-# -- quasi-periodic versus chaotic ------------------------------------------------------------
-#: 0-1 test: K above 0.5 means diffusive translation variables, i.e. chaos (K -> 1 for chaos,
-#: -> 0 for regular motion; 0.5 is the midpoint, and the measured groups are far from it).
-K_CHAOTIC = 0.5
-#: A chaotic window must also have broadband power: at least NOISE_BROADBAND_FACTOR = 5x the
-#: share of the measured white-noise floor (the spectrum's median bin), so that a noise-pushed K
-#: on a line spectrum cannot make chaos (at 1 % noise: 5e-4) ...
-NOISE_BROADBAND_FACTOR = 5.0
-#: ... and at least BROADBAND_MIN_CHAOS in any case, for noise-free data: on the twin's own
-#: output (bench/classifier_agreement.py, docs/CLASSIFIER.md §6) every torus window with
-#: K >= 0.5 has B < 1e-5, and 93 % of the light-rub chaos windows have B >= 1e-5 (a thin
-#: margin, chosen on that data; the rest is reported quasi-periodic).
-BROADBAND_MIN_CHAOS = 1e-5
-#: A continuous spectrum holding 1e-3 of the power, and at least BROADBAND_NOISE_RATIO = 10x
-#: the white-noise floor's share, is chaos even if K is low.  A line spectrum plus white noise
-#: has B ≈ the noise share (the noise outside the lines; <= 2x measured on the synthetic set),
-#: so the ratio cannot be reached by noise; the twin's tori measure B <= 3e-4 at a ratio <= 6,
-#: its large-amplitude chaos (the up-sweep at σ = 0.9–1.1, whose section rotates like a torus
-#: and gives K ≈ 0.1) B >= 1.5e-3 at a ratio >= 20.
-BROADBAND_CHAOTIC = 1e-3
-BROADBAND_NOISE_RATIO = 10.0
-#: ... and a continuous spectrum holding 5 % of the power is chaos whatever the floor: a
-#: chaotic continuum that reaches the median bin (Duffing, Lorenz: B ≈ 0.1–0.3) raises the
-#: measured floor with it, while white noise would need 22 % of the orbit radius to reach it.
-BROADBAND_CHAOTIC_ANY = 0.05
-
-# -- transient and unbounded ---------------------------------------------------------------
-#: Segments per window for the envelope (rms radius about each segment's own mean).
-N_SEGMENTS = 8
-#: Envelope trend: Kendall's τ over the segments at least 0.7 (a random sequence of 8 reaches
-#: it with probability < 1 %; chaotic amplitude bursts are not monotonic) ...
-TREND_TAU = 0.7
-#: ... and a change of at least 25 % between the first and last segment.
-TREND_CHANGE = 1.25
-#: Growth that does not slow down and exceeds 2x over one window is divergence: the
-#: increase over the last quarter is at least half the average quarter increase.
-GROWTH_UNBOUNDED = 2.0
-#: r/c0 beyond 2 means the rotor is a whole clearance inside the stator: the contact model
-#: is left and the motion is treated as divergent.
-RHO_UNBOUNDED = 2.0
-
-#: Settling (transient into a period-n orbit): the second half of the window is period-n
-#: while the first half's return distance (lag n or its long lag) is at least twice the period
-#: tolerance.  A stationary near-resonant quasi-periodic section is equally close to periodic
-#: in both halves, so it cannot meet both conditions except by a factor-2 fluke.
+#: Settling: the first half's return distance is at least this many tolerances (§3, "Settling").
 SETTLE_FACTOR = 2.0
-
-CLASSES = ("periodic", "quasi-periodic", "chaotic", "transient", "unbounded")
-
-
-@dataclass(frozen=True)
-class Evidence:
-    """What a window's class rests on (lengths in m; distances in orbit rms radii)."""
-
-    n_revolutions: float
-    section_kind: str
-    n_section_points: int
-    section_points: list[list[float]]
-    cluster_count: int
-    return_distance: float
-    long_return_distance: float | None
-    return_distances: list[float]
-    return_tolerance: float
-    point_error: float
-    zero_one_K: float | None
-    broadband: float
-    spectrum: SpectrumResult
-    scale_m: float
-    envelope_m: list[float]
-    envelope_trend: float
-    rub_fraction: float | None
-    rho_max: float | None
-    settles_to_period: int | None = None
-    section_period: int | None = None
-
-    def to_dict(self) -> dict:
-        def fin(v):
-            return None if v is None or not np.isfinite(v) else float(v)
-        return {
-            "n_revolutions": self.n_revolutions, "section_kind": self.section_kind,
-            "n_section_points": self.n_section_points, "section_points": self.section_points,
-            "cluster_count": self.cluster_count, "return_distance": fin(self.return_distance),
-            "long_return_distance": fin(self.long_return_distance),
-            "return_distances": [fin(d) for d in self.return_distances],
-            "return_tolerance": fin(self.return_tolerance), "point_error": fin(self.point_error),
-            "zero_one_K": fin(self.zero_one_K), "broadband": self.broadband,
-            "spectrum": self.spectrum.to_dict(), "scale_m": self.scale_m,
-            "envelope_m": self.envelope_m, "envelope_trend": self.envelope_trend,
-            "rub_fraction": self.rub_fraction, "rho_max": self.rho_max,
-            "settles_to_period": self.settles_to_period, "section_period": self.section_period,
-        }
 
 
 @dataclass(frozen=True)
@@ -211,31 +86,6 @@ class Verdict:
 
 
 # -- helpers ------------------------------------------------------------------------------
-def _clip01(v: float) -> float:
-    return float(min(1.0, max(0.0, v)))
-
-
-def kendall_tau(v) -> float:
-    """Kendall's τ of a sequence against its index (ties count zero)."""
-    v = np.asarray(v, float)
-    d = np.sign(v[None, :] - v[:, None])
-    iu = np.triu_indices(len(v), 1)
-    n = len(iu[0])
-    return float(d[iu].sum() / n) if n else 0.0
-
-
-def envelope(series: MotionSeries, n_seg: int = N_SEGMENTS) -> np.ndarray:
-    """rms radius about each segment's own mean, for ``n_seg`` equal-time segments (m)."""
-    edges = np.linspace(series.t[0], series.t[-1], n_seg + 1)
-    idx = np.searchsorted(series.t, edges)
-    idx[-1] = len(series.t)
-    out = []
-    for a, b in zip(idx[:-1], idx[1:]):
-        seg = series.z[a:max(b, a + 1)]
-        out.append(float(np.sqrt(np.mean(np.abs(seg - seg.mean()) ** 2))))
-    return np.array(out)
-
-
 def _uniform(series: MotionSeries, slopes: np.ndarray) -> tuple[np.ndarray, float]:
     """z on a uniform grid (resampled with the section's interpolant if the steps vary > 0.1 %)."""
     dt = np.diff(series.t)
@@ -245,6 +95,11 @@ def _uniform(series: MotionSeries, slopes: np.ndarray) -> tuple[np.ndarray, floa
     tq = series.t[0] + h * np.arange(int((series.t[-1] - series.t[0]) / h) + 1)
     zq, _ = poincare.interpolate(series.t, series.z, slopes, tq)
     return zq, h
+
+
+def _rho(series: MotionSeries) -> np.ndarray | None:
+    """r/c0 of every sample, None without an air gap."""
+    return None if series.air_gap_m is None else np.abs(series.z) / series.air_gap_m
 
 
 def _orbit_period_in_dominant(points_t: np.ndarray, m: int, f_dom: float) -> int:
@@ -269,8 +124,7 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     """
     slopes = poincare.node_slopes(series) if slopes is None else slopes
     if section is None:
-        section = poincare.stroboscopic(series, phase0, slopes) if series.forced \
-            else poincare.crossing_section(series, slopes)
+        section = poincare.section(series, phase0, slopes)
     t0, t1 = float(series.t[0]), float(series.t[-1])
     in_win = (section.t >= t0) & (section.t <= t1)
     P, Pt = section.z[in_win], section.t[in_win]
@@ -283,18 +137,17 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     spec = analyse(zu, dt, f_sync)
     rev_hz = f_sync if f_sync else abs(spec.dominant_hz)
     n_rev = (t1 - t0) * rev_hz if rev_hz else float(len(P))
-    rho = None if series.air_gap_m is None else np.abs(z) / series.air_gap_m
+    rho = _rho(series)
     rub = None if rho is None else float(np.mean(rho > 1.0))
     rho_max = None if rho is None else float(rho.max())
     env = envelope(series)
     tau = kendall_tau(env)
     err, tol = return_tolerance(spec, scale, section.interpolation_weight(in_win))
-    n_max = PERIOD_MAX_LONG if tol <= LONG_PERIOD_TOL else PERIOD_MAX
+    n_max = longest_period(tol)
     per = poincare.find_period(P, scale, n_max, tol)
     settles = None
     if per.period is None and len(P) >= 2 * MIN_WINDOW_REV:
-        # settling: the second half is periodic while the first half clearly is not (a
-        # near-resonant quasi-periodic section is equally close to periodic in both halves)
+        # settling: the second half is periodic, the first half clearly not (docs/CLASSIFIER.md §3)
         first, second = P[:len(P) // 2], P[len(P) // 2:]
         n_half = poincare.find_period(second, scale, n_max, tol).period
         if n_half is not None:
@@ -320,106 +173,14 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     return WindowResult(t0, t1, cls, period, conf, reason, ev)
 
 
-def return_tolerance(spec: SpectrumResult, scale: float, weight: float = 1.0) -> tuple[float, float]:
-    """(e, tolerance): the estimated error of one section point and the period-return
-    tolerance of a window, both in orbit rms radii (the rule at :data:`NOISE_MARGIN`).
-    ``weight``: the section points' interpolation error relative to the spectrum's midpoint
-    bound (:meth:`poincare.Section.interpolation_weight`; 0 when every point falls on a sample)."""
-    if not scale > 0:
-        return 0.0, TOL_MIN
-    e = float(np.hypot(spec.noise_rms / scale, weight * spec.interpolation_error))
-    return e, float(min(TOL_MAX, max(TOL_MIN, NOISE_MARGIN * RAYLEIGH_Q90 * e)))
-
-
-def _growth(env: np.ndarray) -> tuple[float, str] | None:
-    """(confidence, reason) when an envelope grows without slowing down, else None."""
-    e0, e1 = max(env[0], 1e-300), max(env[-1], 1e-300)
-    growth = e1 / e0
-    q = max(1, len(env) // 4)
-    last_inc = env[-1] - env[-1 - q]
-    mean_inc = (env[-1] - env[0]) / ((len(env) - 1) / q)
-    if kendall_tau(env) >= TREND_TAU and growth >= GROWTH_UNBOUNDED and last_inc >= 0.5 * mean_inc:
-        conf = 0.5 + 0.5 * _clip01(np.log(growth / GROWTH_UNBOUNDED) / np.log(GROWTH_UNBOUNDED))
-        return conf, f"envelope grew {growth:.3g}x without slowing down"
-    return None
-
-
-def broadband_min(ev: Evidence) -> float:
-    """Broadband share a chaotic window needs besides K: 5x the noise floor's share, at least
-    :data:`BROADBAND_MIN_CHAOS`."""
-    return max(BROADBAND_MIN_CHAOS, min(BROADBAND_CHAOTIC_ANY, NOISE_BROADBAND_FACTOR * ev.spectrum.noise_share))
-
-
-def _continuous(ev: Evidence) -> bool:
-    """Whether the broadband share alone makes a non-periodic window chaotic."""
-    B = ev.broadband
-    return B >= BROADBAND_CHAOTIC_ANY or (B >= BROADBAND_CHAOTIC
-                                          and B >= BROADBAND_NOISE_RATIO * ev.spectrum.noise_share)
-
-
-def decide(ev: Evidence, period: int | None) -> tuple[str, int | None, float, str]:
-    """The decision rule (docs/CLASSIFIER.md): (class, period, confidence, reason)."""
-    env = np.array(ev.envelope_m)
-    e0, e1 = max(env[0], 1e-300), max(env[-1], 1e-300)
-    # 1. unbounded
-    if ev.rho_max is not None and ev.rho_max > RHO_UNBOUNDED:
-        return "unbounded", None, 1.0, f"r/c0 reached {ev.rho_max:.3g} > {RHO_UNBOUNDED:g}"
-    growth = e1 / e0
-    growing = _growth(env)
-    if growing is not None:
-        return "unbounded", None, growing[0], growing[1]
-    # 2. a motionless rotor is a (trivial) period-1 orbit
-    if ev.scale_m == 0.0:
-        return "periodic", 1, 1.0, "no motion about the mean position"
-    # 3. transient: a monotonic envelope trend
-    change = max(growth, 1 / growth)
-    if abs(ev.envelope_trend) >= TREND_TAU and change >= TREND_CHANGE:
-        conf = 0.5 + 0.5 * min(_clip01((abs(ev.envelope_trend) - TREND_TAU) / (1 - TREND_TAU)),
-                               _clip01(np.log(change / TREND_CHANGE) / np.log(TREND_CHANGE)))
-        word = "grew" if growth > 1 else "decayed"
-        return "transient", None, conf, f"envelope {word} {change:.3g}x monotonically (tau {ev.envelope_trend:.2f})"
-    if period is None and ev.settles_to_period is not None:
-        return "transient", None, 0.75, (f"not periodic over the window, but its second half is "
-                                         f"period-{ev.settles_to_period}: settling")
-    # 4. periodic
-    tol = ev.return_tolerance
-    if period is not None:
-        d = max(ev.return_distance, ev.long_return_distance or 0.0)
-        conf = 0.5 + 0.5 * _clip01(1 - d / tol)
-        return "periodic", period, conf, (f"section returns after {period} points within {d:.3g} "
-                                          f"(tol {tol:.3g}) of the orbit rms radius")
-    # 5. quasi-periodic or chaotic (bounded, stationary, not periodic)
-    K = ev.zero_one_K
-    B = ev.broadband
-    b_min = broadband_min(ev)
-    m_p = _clip01(ev.return_distance / tol - 1)  # how clearly not periodic
-    if K is None:  # too few section points for the 0-1 test: the spectrum alone decides
-        if _continuous(ev):
-            return "chaotic", None, 0.5 * (0.5 + 0.5 * m_p), f"continuous spectrum, broadband {B:.3g} (no 0-1 test)"
-        return "quasi-periodic", None, 0.5 * (0.5 + 0.5 * m_p), f"not periodic, broadband {B:.3g} (no 0-1 test)"
-    continuous = _continuous(ev)
-    if (K >= K_CHAOTIC and B >= b_min) or continuous:
-        m_k = _clip01((K - K_CHAOTIC) / (1 - K_CHAOTIC))
-        m_b = _clip01(np.log10(max(B, 1e-300) / b_min) / 2)
-        m = max(m_k, m_b) if continuous else min(m_k, m_b)
-        return "chaotic", None, 0.5 + 0.5 * min(m, m_p), (f"0-1 test K = {K:.2f}, broadband {B:.3g} "
-                                                          f"(min {b_min:.2g})")
-    m_k = _clip01((K_CHAOTIC - K) / K_CHAOTIC)
-    m_b = _clip01(np.log10(b_min / max(B, 1e-300)) / 2)
-    return "quasi-periodic", None, 0.5 + 0.5 * min(m_p, max(m_k, m_b)), (
-        f"not periodic; 0-1 test K = {K:.2f}, broadband {B:.3g}, {len(ev.spectrum.bases_hz)} base "
-        f"frequenc{'y' if len(ev.spectrum.bases_hz) == 1 else 'ies'}")
-
-
 # -- whole series ---------------------------------------------------------------------------
 def _window_bounds(series: MotionSeries, section: Section, window: float, hop: float):
-    """(i0, i1) sample ranges of the windows, and the revolution frequency used (Hz)."""
+    """(i0, i1) sample ranges of the windows."""
     t = series.t
     if series.forced:
         ph = series.phase
         rev = (ph - ph[0]) / (2 * np.pi)
         total = rev[-1]
-        rev_hz = total / (t[-1] - t[0])
         grid = rev
     else:
         # the unit is the period of the dominant line if there is one (a line holding at least
@@ -437,7 +198,7 @@ def _window_bounds(series: MotionSeries, section: Section, window: float, hop: f
         unit = "revolutions" if series.forced else "periods of the dominant frequency"
         raise SeriesError(f"t: the series spans {total:.1f} {unit}; at least {MIN_WINDOW_REV} are needed")
     if total <= window:
-        return [(0, len(t))], rev_hz
+        return [(0, len(t))]
     starts = list(np.arange(0.0, total - window + 1e-9, hop))
     if starts[-1] + window < total - 1e-9:
         starts.append(total - window)
@@ -445,7 +206,7 @@ def _window_bounds(series: MotionSeries, section: Section, window: float, hop: f
     for s in starts:
         i0, i1 = np.searchsorted(grid, [s, s + window])
         bounds.append((int(i0), int(min(i1 + 1, len(t)))))
-    return bounds, rev_hz
+    return bounds
 
 
 def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_rev: float = HOP_REV,
@@ -465,13 +226,11 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
     if not hop_rev > 0:
         raise SeriesError(f"hop: expected a positive number of revolutions, got {hop_rev!r}")
     slopes = poincare.node_slopes(series)
-    section = poincare.stroboscopic(series, phase0, slopes) if series.forced \
-        else poincare.crossing_section(series, slopes)
-    bounds, _ = _window_bounds(series, section, float(window_rev), float(hop_rev))
+    section = poincare.section(series, phase0, slopes)
+    bounds = _window_bounds(series, section, float(window_rev), float(hop_rev))
     windows = [classify_window(series.slice(i0, i1), phase0, section, slopes[i0:i1]) for i0, i1 in bounds]
-    rub = None
-    if series.air_gap_m is not None:
-        rub = float(np.mean(np.abs(series.z) / series.air_gap_m > 1.0))
+    rho = _rho(series)
+    rub = None if rho is None else float(np.mean(rho > 1.0))
     common = dict(forced=series.forced, window_rev=float(window_rev), hop_rev=float(hop_rev), rub_fraction=rub,
                   windows=windows)
     last = windows[-1]
@@ -479,7 +238,7 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
         return Verdict("unbounded", None, last.confidence, "the last window diverges: " + last.reason,
                        skipped_transient=0, **common)
     if len(windows) > 1:  # steady (e.g. linear) growth slows down relative to each window
-        growing = _growth(envelope(series))
+        growing = unbounded_growth(envelope(series))
         if growing is not None:
             return Verdict("unbounded", None, growing[0], "over the whole series the " + growing[1],
                            skipped_transient=0, **common)
@@ -512,7 +271,7 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
         drift = _series_drift(section, run[::-1])
         tol = float(np.median([w.evidence.return_tolerance for w in run]))
         if drift is not None and drift > tol:
-            return Verdict("quasi-periodic", None, 0.5 + 0.5 * _clip01(drift / tol - 1),
+            return Verdict("quasi-periodic", None, 0.5 + 0.5 * clip01(drift / tol - 1),
                            f"{len(agree)} of {len(rest)} windows are period-{period}, but over the series the "
                            f"section drifts {drift:.3g} (> {tol:.3g}) of the orbit radius: a rotation "
                            f"number near a ratio p/{period}", skipped_transient=skip, **common)

@@ -215,6 +215,14 @@ def crossing_section(series: MotionSeries, slopes: np.ndarray | None = None) -> 
     return Section(tc[:-1], val.imag[:-1] + 1j * along, "crossing", np.maximum(w[:-1], w[1:]))
 
 
+def section(series: MotionSeries, phase0: float = 0.0, slopes: np.ndarray | None = None) -> Section:
+    """The section that suits the series: :func:`stroboscopic` at ``phase0`` when the shaft
+    phase is known, else :func:`crossing_section`."""
+    if series.forced:
+        return stroboscopic(series, phase0, slopes)
+    return crossing_section(series, slopes)
+
+
 # -- periods and clusters ---------------------------------------------------------------
 def return_distance(points: np.ndarray, lag: int, quantile: float = RETURN_QUANTILE) -> float:
     """The ``quantile`` of |P(j+lag) − P(j)| over j (inf when there are too few points)."""

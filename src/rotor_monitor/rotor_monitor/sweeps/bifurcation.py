@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from rotor_controller.offline.closed_loop import batch_poincare
+from rotor_controller.offline.closed_loop import batch_poincare, poincare_phases
 from rotor_sim.model.groups import GROUP_NAMES, params_from_groups
 from rotor_sim.model.params import ParameterError, TwinParams
 
@@ -82,9 +82,6 @@ class SweepResult:
     n_record: int = 0
     steps_per_rev: int = 400
 
-    def kinds(self) -> np.ndarray:
-        return np.array([[lab.kind for lab in row] for row in self.labels])
-
     def names(self) -> np.ndarray:
         return np.array([[lab.name for lab in row] for row in self.labels])
 
@@ -137,7 +134,7 @@ def sweep(param: str, values: Sequence[float], base: TwinParams, direction: str 
           fixed: dict | None = None, n_transient: int = 200, n_record: int = 1000, n_dense: int = 50,
           n_keep: int = 200, steps_per_rev: int = 400, state0=None, n_transient_first: int = 500,
           max_record: int | None = None, preset_name: str = "",
-          progress: bool | object = False) -> SweepResult:
+          progress: bool | object = False, threads: str | int = "auto") -> SweepResult:
     """Sweep ``param`` through ``values`` (sorted ascending) with continuation.
 
     Parameters
@@ -157,6 +154,8 @@ def sweep(param: str, values: Sequence[float], base: TwinParams, direction: str 
     n_keep : recorded section points kept per point for the diagram.
     state0 : SI start state of the first point of every branch (default rest at the centre).
     progress : True for a tqdm bar, or a tqdm-like object with ``update``.
+    threads : numba threads of the Lyapunov pairs' one-revolution calls, or "auto" to choose by
+        timing (:func:`.reference_labels.benettin`); the results do not depend on it.
     """
     g = group_name(param)
     vals = np.sort(np.asarray(values, dtype=np.float64))
@@ -183,11 +182,10 @@ def sweep(param: str, values: Sequence[float], base: TwinParams, direction: str 
             s = np.stack([z[b] * state_scale(here[b]) for b in range(nb)])
             nt = n_transient if step > 0 else max(n_transient, n_transient_first)
             if nt > 0:
-                _, s = batch_poincare(here, nt, steps_per_rev, s,
-                                      np.array([q.numerics.poincare_phase_rad for q in here]))
+                _, s = batch_poincare(here, nt, steps_per_rev, s, poincare_phases(here))
                 _tick(bar, nb * nt)
             tick = (lambda k: _tick(bar, nb * k)) if bar is not None else None
-            labs, sec, fin = label_points(here, s, n_record, steps_per_rev, max_record, progress=tick)
+            labs, sec, fin = label_points(here, s, n_record, steps_per_rev, max_record, progress=tick, threads=threads)
             labs = dense_check(here, labs, fin, n_dense, steps_per_rev)
             _tick(bar, nb * n_dense)
             for b in range(nb):

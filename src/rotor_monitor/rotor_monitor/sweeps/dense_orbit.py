@@ -14,11 +14,11 @@ import math
 
 import numpy as np
 from rotor_controller.law.pd_law import law_vector
-from rotor_controller.offline.closed_loop import rk4_pd
+from rotor_controller.offline.closed_loop import batch_inputs, poincare_phases, rk4_pd
 from rotor_sim.jit import njit, prange
 from rotor_sim.model.params import TwinParams
 from rotor_sim.physics.integrators import as_state
-from rotor_sim.physics.plant import N_PLANT, P_C0, pack_plant
+from rotor_sim.physics.plant import P_C0, pack_plant
 
 
 @njit
@@ -93,11 +93,9 @@ def contact_stats(points: list[TwinParams], states0, n_rev: int, steps_per_rev: 
     step can be missed, which is why a grazing threshold is applied by the caller.
     """
     n = len(points)
-    P = np.stack([pack_plant(q) for q in points]).reshape(n, N_PLANT)
-    G = np.stack([law_vector(q) for q in points])
-    om = np.array([q.rotor.spin_speed_rad_s for q in points])
+    P, G, om = batch_inputs(points)
     if phase0 is None:
-        phase0 = np.array([q.numerics.poincare_phase_rad for q in points])
+        phase0 = poincare_phases(points)
     phi = np.broadcast_to(np.asarray(phase0, dtype=np.float64), (n,)).copy()
     s = np.array(states0, dtype=np.float64).reshape(n, 4).copy()
     rho_max = np.empty(n)

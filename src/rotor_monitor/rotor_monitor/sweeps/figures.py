@@ -79,11 +79,7 @@ def bifurcation_figure(result, path, title: str = "", names=None, rho_clip: floa
               loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9, title="class (sweep)",
               title_fontsize=7)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _rho_limits(rho: np.ndarray, clip: float) -> tuple[float, float]:
@@ -146,6 +142,11 @@ def orbit_figure(orbit, path, title: str = ""):
     ax_sp.set_title("whirl spectrum (Hann window)", fontsize=9)
     ax_sp.grid(alpha=0.3, which="both")
     fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def _save(fig, path):
+    """Lay out, write ``path`` (its folder created) and close the figure; returns ``path``."""
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)

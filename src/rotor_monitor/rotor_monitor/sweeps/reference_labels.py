@@ -64,12 +64,10 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from rotor_controller.law.pd_law import law_vector
-from rotor_controller.offline.closed_loop import batch_pd, batch_poincare
+from rotor_controller.offline.closed_loop import batch_inputs, batch_pd, batch_poincare, poincare_phases
 from rotor_sim.jit import JIT_ENABLED
 from rotor_sim.model.groups import natural_frequency
 from rotor_sim.model.params import TwinParams
-from rotor_sim.physics.plant import N_PLANT, pack_plant
 
 from rotor_monitor.sweeps.dense_orbit import contact_stats
 from rotor_monitor.sweeps.scaling import revolution_tau, state_scale
@@ -89,21 +87,15 @@ RUB_TOL = 1e-6
 #: per call does not re-pack the parameter points (the public ``batch_poincare`` re-packs them)
 _batch_kernel = batch_pd
 
-#: thread choice of the one-revolution kernel calls of :func:`benettin` (docs/PHENOMENA.md §5):
-#: a call of 4 members × 400 steps took 0.14 ms on 2 numba threads and 0.28 ms on one when the
-#: machine was idle, but 6–7 ms on 2 threads when other jobs held the cores (an OpenMP launch
-#: waits for its slowest thread), against 0.25 ms on one.  So the loop measures: every
-#: PROBE_EVERY revolutions it times PROBE_CALLS calls alternately on all threads and on one, and
-#: runs on the faster until the next probe.  Results do not depend on it (members are independent).
+#: thread choice of the one-revolution kernel calls of :func:`benettin` (``threads="auto"``,
+#: docs/PHENOMENA.md §5): every PROBE_EVERY revolutions PROBE_CALLS calls are timed alternately
+#: on all threads and on one, and the faster runs until the next probe.  Results do not depend
+#: on it (the members are independent).
 PROBE_EVERY = 256
 PROBE_CALLS = 8
-#: "auto" (measure, above), or a fixed thread count for the one-revolution calls
-THREADS = "auto"
 
 #: a fixed unit direction for the initial perturbation (deterministic labels)
 _DIR0 = np.array([1.0, -0.7, 0.4, 0.9]) / np.linalg.norm([1.0, -0.7, 0.4, 0.9])
-
-KINDS = ("periodic", "quasi-periodic", "chaotic", "unbounded", "unresolved")
 
 
 def lambda_zero(record_tau: float) -> float:
@@ -224,11 +216,8 @@ class _Packed:
     """Kernel inputs of N points, each duplicated (fiducial i, perturbed N + i)."""
 
     def __init__(self, points: list[TwinParams]):
-        n = len(points)
-        P = np.stack([pack_plant(q) for q in points]).reshape(n, N_PLANT)
-        G = np.stack([law_vector(q) for q in points])
-        om = np.array([q.rotor.spin_speed_rad_s for q in points])
-        phi = np.array([q.numerics.poincare_phase_rad for q in points])
+        P, G, om = batch_inputs(points)
+        phi = poincare_phases(points)
         self.P, self.G = np.concatenate([P, P]), np.concatenate([G, G])
         self.omega, self.phi = np.concatenate([om, om]), np.concatenate([phi, phi])
         self.scale = np.stack([state_scale(q) for q in points])
@@ -236,11 +225,12 @@ class _Packed:
 
 
 class _ThreadPicker:
-    """Chooses, by timing, the numba thread count of repeated small kernel calls."""
+    """Chooses, by timing, the numba thread count of repeated small kernel calls (``threads``
+    "auto"), or uses a fixed count."""
 
-    def __init__(self):
-        self.active = JIT_ENABLED and THREADS == "auto"
-        self.fixed = None if THREADS == "auto" else int(THREADS)
+    def __init__(self, threads: str | int = "auto"):
+        self.active = JIT_ENABLED and threads == "auto"
+        self.fixed = None if threads == "auto" else int(threads)
         if JIT_ENABLED:
             import numba
 
@@ -279,13 +269,14 @@ class _ThreadPicker:
 
 
 def benettin(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int = 400, d0: float = D0,
-             progress=None):
+             progress=None, threads: str | int = "auto"):
     """Largest Lyapunov exponent of each point: fiducial and perturbed copy integrated as two
     batch members, renormalised after every revolution.
 
     Returns ``(lam, section, final)``: lam (N,) in 1/τ (nan if a copy stopped being finite),
     section (N, n_rev, 4) the fiducial's SI section points, final (N, 4) its last state.
-    ``progress`` is called with 1 after each revolution.
+    ``progress`` is called with 1 after each revolution.  ``threads``: the numba thread count
+    of the one-revolution calls, or "auto" to choose it by timing (:data:`PROBE_EVERY`).
     """
     n = len(points)
     pk = _Packed(points)
@@ -294,7 +285,7 @@ def benettin(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int =
     out = np.empty((2 * n, 1, 4))
     section = np.empty((n, n_rev, 4))
     log_sum = np.zeros(n)
-    picker = _ThreadPicker()
+    picker = _ThreadPicker(threads)
     spr = int(steps_per_rev)
 
     def one_revolution():
@@ -322,16 +313,16 @@ def benettin(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int =
 
 
 def label_points(points: list[TwinParams], states, n_record: int = 1000, steps_per_rev: int = 400,
-                 max_record: int | None = None, progress=None):
+                 max_record: int | None = None, progress=None, threads: str | int = "auto"):
     """Record, label, and run unresolved points on (up to ``max_record`` revolutions in all,
-    default 4 × n_record) with a fresh record each time.
+    default 4 × n_record) with a fresh record each time; ``threads`` as :func:`benettin`.
 
     Returns ``(labels, section, final)``: section (N, n_record, 4) SI is each point's last
     record, final (N, 4) its last state.
     """
     n = len(points)
     max_record = 4 * n_record if max_record is None else max_record
-    lam, section, final = benettin(points, states, n_record, steps_per_rev, progress=progress)
+    lam, section, final = benettin(points, states, n_record, steps_per_rev, progress=progress, threads=threads)
     labels = [label_from_record(section[i], lam[i], points[i]) for i in range(n)]
     total = n_record
     while total + n_record <= max_record:
@@ -339,7 +330,7 @@ def label_points(points: list[TwinParams], states, n_record: int = 1000, steps_p
         if not todo:
             break
         lam2, sec2, fin2 = benettin([points[i] for i in todo], final[todo], n_record, steps_per_rev,
-                                    progress=progress)
+                                    progress=progress, threads=threads)
         total += n_record
         for k, i in enumerate(todo):
             section[i], final[i] = sec2[k], fin2[k]
@@ -369,13 +360,13 @@ def dense_check(points: list[TwinParams], labels, final, n_dense: int, steps_per
 
 def reference_labels(points: list[TwinParams], states0=None, n_transient: int = 500, n_record: int = 1000,
                      n_dense: int = 100, steps_per_rev: int = 400, max_record: int | None = None,
-                     progress=None):
+                     progress=None, threads: str | int = "auto"):
     """Reference labels of many points at once (each an independent batch pair).
 
     ``n_transient`` revolutions from ``states0`` (SI (N, 4), default rest at the bearing
     centre) are discarded, then ``n_record`` are recorded with the Lyapunov copy (unresolved
     points run on, :func:`label_points`), then ``n_dense`` revolutions are checked at every
-    RK4 step for contact (:attr:`ReferenceLabel.rub`).
+    RK4 step for contact (:attr:`ReferenceLabel.rub`).  ``threads`` as :func:`benettin`.
 
     Returns ``(labels, section, final)``: the labels, the last recorded SI section points
     (N, n_record, 4) and the final SI states, to continue from.
@@ -383,11 +374,10 @@ def reference_labels(points: list[TwinParams], states0=None, n_transient: int = 
     n = len(points)
     s0 = np.zeros((n, 4)) if states0 is None else np.array(states0, dtype=np.float64).reshape(n, 4)
     if n_transient > 0:
-        _, s0 = batch_poincare(points, n_transient, steps_per_rev, s0,
-                               np.array([q.numerics.poincare_phase_rad for q in points]))
+        _, s0 = batch_poincare(points, n_transient, steps_per_rev, s0, poincare_phases(points))
         if progress is not None:
             progress(n_transient)
-    labels, section, final = label_points(points, s0, n_record, steps_per_rev, max_record, progress)
+    labels, section, final = label_points(points, s0, n_record, steps_per_rev, max_record, progress, threads)
     labels = dense_check(points, labels, final, n_dense, steps_per_rev)
     if progress is not None:
         progress(n_dense)

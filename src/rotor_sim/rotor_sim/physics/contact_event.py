@@ -35,7 +35,7 @@ only on the few steps per revolution that cross (≈ 7 RK4 steps for such a step
 the measured overhead is in docs/NUMERICS.md §3).
 
 Everything is a function of the state alone (fixed tolerance, fixed caps): the result is
-deterministic and the same with or without numba.
+deterministic and the same compiled or not (``ROTOR_TWIN_NO_JIT``, :mod:`rotor_sim.jit`).
 """
 
 from __future__ import annotations
