@@ -9,7 +9,7 @@ between step h and h/2 over 50 revolutions, (a) from rest and (b) on the steady 
 (``make_rk4(..., contact_events=False)``: no split, the kernel before the contact events).
 Then the order before and through the first impacts from rest, and the cost of the split on
 the real-time path: CPU time of ``simulate_sampled(preset('off'), n_periods=20000)`` with
-either kernel as its ``rk4_held``, and of that kernel alone replaying the run's held currents
+either kernel as its ``held_kernel``, and of that kernel alone replaying the run's held currents
 (:func:`realtime_cost`).
 """
 
@@ -50,7 +50,7 @@ def err(a, b, c0):
 
 def realtime_cost(n_periods=20000, repeat=15):
     """Best CPU times (s) per kernel of ``HELD``: ``simulate_sampled(preset('off'), n_periods)``
-    with the kernel swapped in as ``closed_loop.rk4_held``, and the kernel alone replaying that
+    with the kernel given as its ``held_kernel``, and the kernel alone replaying that
     run's held currents period by period (the simulator node's call).  Kernels alternated."""
     p = preset("off")
     P, h, n_sub, om = pack_plant(p), p.numerics.step_s, p.substeps, p.rotor.spin_speed_rad_s
@@ -63,22 +63,17 @@ def realtime_cost(n_periods=20000, repeat=15):
             HELD[k](s, tr.currents[j], tr.phase[j], om, 0.0, h, n_sub, P)
         return s
 
-    try:
+    for k in HELD:
+        runs[k] = closed_loop.simulate_sampled(p, n_periods=n_periods, held_kernel=HELD[k])
+        assert np.array_equal(replay(k), runs[k].state[-1])  # the replay is that run
+    for _ in range(repeat):
         for k in HELD:
-            closed_loop.rk4_held = HELD[k]
-            runs[k] = closed_loop.simulate_sampled(p, n_periods=n_periods)
-            assert np.array_equal(replay(k), runs[k].state[-1])  # the replay is that run
-        for _ in range(repeat):
-            for k in HELD:
-                closed_loop.rk4_held = HELD[k]
-                c = time.thread_time()
-                closed_loop.simulate_sampled(p, n_periods=n_periods)
-                sim[k] = min(sim[k], time.thread_time() - c)
-                c = time.thread_time()
-                replay(k)
-                kern[k] = min(kern[k], time.thread_time() - c)
-    finally:
-        closed_loop.rk4_held = rk4_held
+            c = time.thread_time()
+            closed_loop.simulate_sampled(p, n_periods=n_periods, held_kernel=HELD[k])
+            sim[k] = min(sim[k], time.thread_time() - c)
+            c = time.thread_time()
+            replay(k)
+            kern[k] = min(kern[k], time.thread_time() - c)
     return sim, kern
 
 
