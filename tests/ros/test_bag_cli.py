@@ -11,6 +11,7 @@ import pytest
 from rotor_monitor.cli import main as twin_cli
 from rotor_monitor.cli import run as cli_run
 from rotor_sim.model.params import ParameterError
+from rotor_sim.ros.topics import CLOCK, DISPLACEMENT, SHAFT
 from support import rrd_tools
 from support.twin_bags import T, write_bag
 
@@ -75,7 +76,7 @@ def test_truncated_bag_is_refused_with_the_recovery_hint(tmp_path, capsys):
     for argv in (["replay", str(tmp_path / "bag"), "--wait", "0"], ["to-rerun", str(tmp_path / "bag")]):
         assert twin_cli.main(argv) == 2
         err = capsys.readouterr().err
-        assert "truncated" in err and "complete chunks" in err and "bag_recovery" in err
+        assert "truncated" in err and "complete chunks" in err and f"rotor-twin bag recover {tmp_path / 'bag'}" in err
     assert not (tmp_path / "bag.rrd").exists()
 
 
@@ -109,22 +110,22 @@ def test_replay_selected_topics_with_a_made_up_clock(ros):
     from rotor_monitor.record.bag_writer import BagWriter
 
     write_bag(ros.tmp / "bag", 50)
-    out = replay(ros.tmp / "bag", rate=20.0, topics=["/rotor/displacement", "/rotor/shaft"], wait_s=0.0,
+    out = replay(ros.tmp / "bag", rate=20.0, topics=[DISPLACEMENT, SHAFT], wait_s=0.0,
                  domain_id=ros.domain_id, quiet=True)
-    assert out["published"] == {"/rotor/displacement": 50, "/rotor/shaft": 50} and out["loops"] == 1
+    assert out["published"] == {DISPLACEMENT: 50, SHAFT: 50} and out["loops"] == 1
     from geometry_msgs.msg import PointStamped
     from rosgraph_msgs.msg import Clock
     from support.twin_bags import T0, T, cdr, sample_msgs
 
     with BagWriter(ros.tmp / "noclock") as w:  # a bag without /clock
-        w.add_topic("/rotor/displacement", "geometry_msgs/msg/PointStamped")
+        w.add_topic(DISPLACEMENT, "geometry_msgs/msg/PointStamped")
         for k in range(30):
-            w.write("/rotor/displacement", cdr(sample_msgs(k)["/rotor/displacement"]), T0 + k * T, k * T)
-    rec = ros.recorder({"/clock": Clock, "/rotor/displacement": PointStamped})
+            w.write(DISPLACEMENT, cdr(sample_msgs(k)[DISPLACEMENT]), T0 + k * T, k * T)
+    rec = ros.recorder({CLOCK: Clock, DISPLACEMENT: PointStamped})
     out = replay(ros.tmp / "noclock", rate=5.0, wait_s=20.0, domain_id=ros.domain_id, quiet=True)
-    assert out["published"] == {"/rotor/displacement": 30}
-    assert rec.wait_for(lambda r: len(r.get("/clock")) == 30 and len(r.get("/rotor/displacement")) == 30, 10)
-    assert [c.clock.sec * 10**9 + c.clock.nanosec for c in rec.get("/clock")] == [k * T for k in range(30)]
+    assert out["published"] == {DISPLACEMENT: 30}
+    assert rec.wait_for(lambda r: len(r.get(CLOCK)) == 30 and len(r.get(DISPLACEMENT)) == 30, 10)
+    assert [c.clock.sec * 10**9 + c.clock.nanosec for c in rec.get(CLOCK)] == [k * T for k in range(30)]
 
 
 @pytest.mark.ros
@@ -138,12 +139,12 @@ def test_replay_loop_starts_the_bag_over_until_interrupted(ros):
     from rotor_sim.ros.messages import ns_from_stamp
 
     write_bag(ros.tmp / "bag", 40)  # 40 samples, 2 ms apart in log time: 80 ms a pass
-    rec = ros.recorder({"/rotor/displacement": PointStamped})
+    rec = ros.recorder({DISPLACEMENT: PointStamped})
     proc = subprocess.Popen([sys.executable, "-m", "rotor_monitor.cli.main", "replay", str(ros.tmp / "bag"), "--loop",
-                             "--topics", "/rotor/displacement", "--wait", "30", "--domain-id", str(ros.domain_id)],
+                             "--topics", DISPLACEMENT, "--wait", "30", "--domain-id", str(ros.domain_id)],
                             env=ros.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        assert rec.wait_for(lambda r: len(r.get("/rotor/displacement")) >= 3 * 40, 60)
+        assert rec.wait_for(lambda r: len(r.get(DISPLACEMENT)) >= 3 * 40, 60)
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=30)
     finally:
@@ -152,5 +153,5 @@ def test_replay_loop_starts_the_bag_over_until_interrupted(ros):
     assert proc.returncode == 0, out
     passes = int(out.split(" pass")[0].rsplit(", ", 1)[1])
     assert passes >= 3, out
-    k = [ns_from_stamp(m.header.stamp) // T for m in rec.get("/rotor/displacement")]
+    k = [ns_from_stamp(m.header.stamp) // T for m in rec.get(DISPLACEMENT)]
     assert k[:120] == [*range(40)] * 3  # every pass is the whole bag, in order, from sample 0

@@ -21,6 +21,7 @@ from rotor_monitor.record.bag_writer import BagExistsError, BagWriter, emit_yaml
 from rotor_monitor.record.topic_recorder import TWIN_TOPICS, SampleSequence, stamp_ns, twin_bag_writer
 from rotor_sim.model.params import TwinParams, to_ros_yaml
 from rotor_sim.ros.messages import stamp_from_ns
+from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, SHAFT, VELOCITY
 from support.bag_fixtures import read_with_rosbags
 from support.twin_bags import T0, T, cdr, sample_msgs, write_bag
 
@@ -37,18 +38,18 @@ def test_round_trip_read_by_rosbags(tmp_path):
     msgs, types = rosbags_read(tmp_path / "bag")
     assert types == TWIN_TOPICS
     for topic in TWIN_TOPICS:
-        assert len(msgs[topic]) == (n if topic != "/diagnostics" else 3), topic
-    disp = msgs["/rotor/displacement"]
+        assert len(msgs[topic]) == (n if topic != DIAGNOSTICS else 3), topic
+    disp = msgs[DISPLACEMENT]
     assert [t for t, _ in disp] == [T0 + k * 2 * T + 1000 for k in range(n)]  # log time = receive time
     assert [(m.point.x, m.point.y) for _, m in disp] == [(1e-4 * k, -2e-4 * k) for k in range(n)]
     assert [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in disp] == [k * T for k in range(n)]
-    assert msgs["/amb/coil_currents"][7][1].effort.tolist() == [1.25, 1.5, 1.0, 0.75]
-    assert msgs["/clock"][-1][1].clock.nanosec == (n - 1) * T
+    assert msgs[COIL_CURRENTS][7][1].effort.tolist() == [1.25, 1.5, 1.0, 0.75]
+    assert msgs[CLOCK][-1][1].clock.nanosec == (n - 1) * T
 
 
 def test_publish_time_is_the_header_stamp(tmp_path):
     write_bag(tmp_path / "bag", 50)
-    got = [(m.topic, m.log_time_ns, m.publish_time_ns) for m in read_messages(tmp_path / "bag", ["/rotor/shaft"])]
+    got = [(m.topic, m.log_time_ns, m.publish_time_ns) for m in read_messages(tmp_path / "bag", [SHAFT])]
     assert [p for _, _, p in got] == [k * T for k in range(50)]
     assert [t for _, t, _ in got] == [T0 + k * 2 * T + 1000 for k in range(50)]
 
@@ -70,7 +71,7 @@ def test_metadata_yaml_is_rosbag2_jazzy_layout(tmp_path):
                               "duration": info["duration"], "message_count": info["message_count"]}]
     topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
     assert set(topics) == set(TWIN_TOPICS)
-    disp = topics["/rotor/displacement"]
+    disp = topics[DISPLACEMENT]
     assert disp["message_count"] == 100
     tm = disp["topic_metadata"]
     assert list(tm) == ["name", "type", "serialization_format", "offered_qos_profiles", "type_description_hash"]
@@ -88,7 +89,7 @@ def test_metadata_yaml_is_rosbag2_jazzy_layout(tmp_path):
     custom = info["custom_data"]
     assert TwinParams().to_dict() == json.loads(custom["rotor_twin.params"])
     rec = json.loads(custom["rotor_twin.recording"])
-    assert rec["missing"]["/rotor/displacement"] == 0 and rec["received"] == info["message_count"]
+    assert rec["missing"][DISPLACEMENT] == 0 and rec["received"] == info["message_count"]
 
 
 def test_metadata_written_at_open_and_params_stored(tmp_path):
@@ -96,8 +97,8 @@ def test_metadata_written_at_open_and_params_stored(tmp_path):
     w = twin_bag_writer(tmp_path / "bag", p, to_ros_yaml(p), source="unit test")
     info = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["message_count"] == 0 and info["relative_file_paths"] == ["bag_0.mcap"]
-    w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
-    w.write("/clock", serialize_message(Clock()), T0, 0)
+    w.add_topic(CLOCK, "rosgraph_msgs/msg/Clock")
+    w.write(CLOCK, serialize_message(Clock()), T0, 0)
     w.close()
     rep = scan_mcap(tmp_path / "bag" / "bag_0.mcap")
     assert rep.complete and rep.messages == 1
@@ -116,8 +117,8 @@ def test_metadata_written_at_open_and_params_stored(tmp_path):
 def test_context_manager_always_finishes_the_file(tmp_path):
     with pytest.raises(RuntimeError, match="boom"):
         with BagWriter(tmp_path / "bag") as w:
-            w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
-            w.write("/clock", serialize_message(Clock()), T0, 0)
+            w.add_topic(CLOCK, "rosgraph_msgs/msg/Clock")
+            w.write(CLOCK, serialize_message(Clock()), T0, 0)
             raise RuntimeError("boom")
     assert scan_mcap(tmp_path / "bag" / "bag_0.mcap").complete
     with Reader(tmp_path / "bag") as r:
@@ -135,10 +136,10 @@ def test_an_existing_bag_is_never_overwritten(tmp_path):
 def test_chunks_close_on_the_flush_interval(tmp_path):
     now = [0.0]
     w = BagWriter(tmp_path / "bag", chunk_size=1 << 30, flush_interval_s=0.5, clock=lambda: now[0])
-    w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    w.add_topic(CLOCK, "rosgraph_msgs/msg/Clock")
     for k in range(1200):  # 1 kHz of /clock for 1.2 s of (fake) wall time
         now[0] = k * 1e-3
-        w.write("/clock", serialize_message(Clock(clock=stamp_from_ns(k * T))), T0 + k * T, k * T)
+        w.write(CLOCK, serialize_message(Clock(clock=stamp_from_ns(k * T))), T0 + k * T, k * T)
     w.close()
     rep = scan_mcap(tmp_path / "bag" / "bag_0.mcap")
     assert rep.complete and rep.messages == 1200 and rep.chunks == 3  # closed at 0.5 s, 1.0 s, and at close
@@ -148,7 +149,7 @@ def test_chunks_close_on_the_flush_interval(tmp_path):
 def test_compressions(tmp_path, compression):
     write_bag(tmp_path / "bag", 20, compression=compression)
     msgs, _ = rosbags_read(tmp_path / "bag")
-    assert len(msgs["/rotor/velocity"]) == 20
+    assert len(msgs[VELOCITY]) == 20
 
 
 def truncated_copy(tmp_path: Path, cut: int) -> Path:
@@ -168,7 +169,7 @@ def test_truncated_mcap_gives_a_clear_error_and_is_recovered(tmp_path):
         list(read_messages(bag))
     text = str(err.value)
     assert "truncated" in text and "complete chunks" in text and "messages" in text
-    assert "python -m rotor_monitor.record.bag_recovery" in text
+    assert f"rotor-twin bag recover {bag}" in text
     rep = err.value.report
     assert 0 < rep.messages < 6 * 1000 + 10 and rep.chunks > 10
     with pytest.raises(Exception):  # noqa: B017 -- and the independent reader cannot read it either
@@ -181,7 +182,7 @@ def test_truncated_mcap_gives_a_clear_error_and_is_recovered(tmp_path):
     assert types == TWIN_TOPICS
     assert sum(len(v) for v in msgs.values()) == rep.messages
     # everything up to the cut is there, in order, without gaps
-    ks = [m.header.stamp.nanosec // T + m.header.stamp.sec * 1000 for _, m in msgs["/rotor/displacement"]]
+    ks = [m.header.stamp.nanosec // T + m.header.stamp.sec * 1000 for _, m in msgs[DISPLACEMENT]]
     assert ks == list(range(len(ks)))
     info = yaml.safe_load((out.target / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["custom_data"]["recovered_from"] == str(bag)
@@ -192,9 +193,9 @@ def test_truncated_mcap_gives_a_clear_error_and_is_recovered(tmp_path):
 def test_truncated_inside_the_first_chunk_recovers_nothing_but_says_so(tmp_path):
     bag = tmp_path / "b"
     with BagWriter(bag) as w:
-        w.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+        w.add_topic(CLOCK, "rosgraph_msgs/msg/Clock")
         for k in range(100):
-            w.write("/clock", serialize_message(Clock(clock=stamp_from_ns(k * T))), T0 + k, k * T)
+            w.write(CLOCK, serialize_message(Clock(clock=stamp_from_ns(k * T))), T0 + k, k * T)
     f = bag / "b_0.mcap"
     data = f.read_bytes()
     f.write_bytes(data[:400])
@@ -217,11 +218,11 @@ def test_corrupt_chunk_is_reported(tmp_path):
 
 
 def test_recovery_cli(tmp_path, capsys):
-    from rotor_monitor.record.bag_recovery import main
+    from rotor_monitor.cli.main import main
 
     bag = truncated_copy(tmp_path, 30_000)
-    assert main([str(bag), "--check"]) == 1
-    assert main([str(bag), "--out", str(tmp_path / "fixed")]) == 0
+    assert main(["bag", "check", str(bag)]) == 1
+    assert main(["bag", "recover", str(bag), "--out", str(tmp_path / "fixed")]) == 0
     assert "truncated" in capsys.readouterr().out
     with Reader(tmp_path / "fixed") as r:
         assert r.message_count > 0

@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 from rotor_monitor.cli.classify import main
+from rotor_sim.ros.topics import DISPLACEMENT, SHAFT
 from support import synthetic_orbits as so
 from support.bag_fixtures import write_twin_bag
 
@@ -153,8 +154,8 @@ def test_bag_written_by_the_twins_recorder(tmp_path, capsys, orbit3):
     bag = tmp_path / "twin_run"
     t0 = 1_717_000_000_000_000_000
     with bag_writer.BagWriter(bag) as w:
-        w.add_topic("/rotor/displacement", "geometry_msgs/msg/PointStamped")
-        w.add_topic("/rotor/shaft", "sensor_msgs/msg/JointState")
+        w.add_topic(DISPLACEMENT, "geometry_msgs/msg/PointStamped")
+        w.add_topic(SHAFT, "sensor_msgs/msg/JointState")
         for k, (x, y, ph) in enumerate(zip(orbit3["x"], orbit3["y"], orbit3["phase"])):
             ns = k * 1_000_000
             d = PointStamped()
@@ -162,8 +163,8 @@ def test_bag_written_by_the_twins_recorder(tmp_path, capsys, orbit3):
             d.point.x, d.point.y = float(x), float(y)
             j = JointState(name=["shaft"], position=[float(ph)], velocity=[410.0])
             j.header.stamp = d.header.stamp
-            w.write("/rotor/displacement", serialize_message(d), t0 + ns + 20_000, ns)
-            w.write("/rotor/shaft", serialize_message(j), t0 + ns + 30_000, ns)
+            w.write(DISPLACEMENT, serialize_message(d), t0 + ns + 20_000, ns)
+            w.write(SHAFT, serialize_message(j), t0 + ns + 30_000, ns)
     assert (bag / "metadata.yaml").exists() and (bag / "twin_run_0.mcap").exists()
     doc = classify_json(capsys, bag)
     assert (doc["class"], doc["period"], doc["forced"], doc["n_samples"]) == ("periodic", 3, True, len(orbit3["t"]))
@@ -300,10 +301,10 @@ def test_mcap_without_displacement(tmp_path, capsys):
     f = tmp_path / "other.mcap"
     with open(f, "wb") as fh, Writer(fh) as w:
         s = w.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE)
-        w.write_message("/rotor/shaft", s, {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
-                                            "name": ["shaft"], "position": [0.0], "velocity": [1.0], "effort": []},
+        w.write_message(SHAFT, s, {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
+                                   "name": ["shaft"], "position": [0.0], "velocity": [1.0], "effort": []},
                         log_time=0)
-    bad(capsys, tmp_path, f, "/rotor/displacement")
+    bad(capsys, tmp_path, f, DISPLACEMENT)
 
 
 @pytest.mark.parametrize("argv", [("--window", "0"), ("--hop", "-1"), ("--air-gap", "nan"),

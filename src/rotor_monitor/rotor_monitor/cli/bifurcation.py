@@ -1,25 +1,28 @@
-"""``rotor-twin bifurcation``: a continuation sweep of one dimensionless group, drawn and saved.
+"""Continuation sweep of a dimensionless group: diagram and data.
 
-Writes ``DIR/bifurcation-<preset>-<param>.png`` (the diagram; ``--name`` sets the stem), ``.npz``
-(everything, including the section points and the labels) and ``.csv`` (one row per point and
-direction).
+Sweep one group of MODEL.md §2 on a preset's rig (continuous PD law, each point continued from
+the previous one), label every point (periodic-n, quasi-periodic, chaotic, unbounded) and draw
+r/c0 of the Poincaré points.  Writes DIR/bifurcation-<preset>-<param>.png (the diagram; --name
+sets the stem), .npz (everything, including the section points and the labels) and .csv (one
+row per point and direction).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 
 import numpy as np
-from rotor_sim.model.params import ParameterError, TwinParams
+from rotor_sim.model.params import ParameterError
 
-from rotor_monitor.sweeps import figures as plots
-from rotor_monitor.sweeps import window_classes
+from rotor_monitor.cli.common import add_param_args, params_from_args, run_label
 from rotor_monitor.sweeps.bifurcation import SWEEPABLE, group_name, sweep
 
 
 def add_args(sp: argparse.ArgumentParser) -> None:
+    add_param_args(sp)
     sp.add_argument("--param", required=True, metavar="NAME",
                     help=f"group to sweep: {', '.join(SWEEPABLE)} (kp = p, kd = d)")
     sp.add_argument("--range", nargs=2, type=float, required=True, metavar=("A", "B"), help="from A to B")
@@ -57,7 +60,8 @@ def parse_sets(items: list[str]) -> dict[str, float]:
     return out
 
 
-def run(p: TwinParams, source: str, args) -> int:
+def run(args: argparse.Namespace) -> int:
+    p, source = params_from_args(args)
     if args.points < 2:
         raise ParameterError(f"--points: expected at least 2, got {args.points}")
     for name in ("transient", "dense", "keep"):
@@ -70,8 +74,13 @@ def run(p: TwinParams, source: str, args) -> int:
     g = group_name(args.param)
     fixed = parse_sets(args.set)
     a, b = args.range
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ParameterError(f"--range: expected two finite numbers A B, got {a} {b}")
     values = np.linspace(min(a, b), max(a, b), args.points)
-    label = (args.preset or "default") if not args.config else Path(args.config).stem
+    label = run_label(args)
+    from rotor_monitor.sweeps import figures as plots  # matplotlib: only when drawing
+    from rotor_monitor.sweeps import window_classes
+
     t0 = time.time()
     res = sweep(g, values, p, args.sweep, fixed, n_transient=args.transient, n_record=args.record,
                 n_dense=args.dense, n_keep=args.keep, steps_per_rev=args.steps_per_rev, preset_name=label,

@@ -1,6 +1,9 @@
-"""``rotor-monitor``: offline tools of the monitor.  ``rotor-monitor classify FILE`` classifies
-a recorded orbit (CSV, NPZ or an MCAP bag) as periodic-n, quasi-periodic, chaotic, transient or
-unbounded; docs/CLASSIFIER.md describes the rule.
+"""Classify the motion in a recorded orbit.
+
+Classify a recorded orbit (CSV, NPZ or an MCAP bag) as periodic (period n), quasi-periodic,
+chaotic, transient or unbounded, per sliding window and for the whole series
+(docs/CLASSIFIER.md).  The same command is `rotor-monitor classify FILE` and
+`rotor-twin classify FILE`.
 
 Exit codes: 0 classified, 2 bad input (unreadable or invalid file, bad option).
 """
@@ -10,27 +13,24 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 
-from rotor_monitor.cli.params import json_safe
+from rotor_sim.model.params import ParameterError
+from rotor_sim.ros.topics import DISPLACEMENT, SHAFT, VELOCITY
+
+from rotor_monitor.cli.common import add_command, invoke, json_safe, require_positive
 from rotor_monitor.motion.classifier import HOP_REV, WINDOW_REV, Verdict, classify_series
 from rotor_monitor.motion.series import SeriesError
 from rotor_monitor.motion.series_files import load_series
 
+EPILOG = (f"FILE: CSV with a header 't,x,y[,phase]' (SI units; optional columns omega, vx, vy); NPZ with arrays t, "
+          f"x, y and optional phase (rad per sample), omega (rad/s), vx, vy, air_gap_m; or an MCAP bag (file or "
+          f"rosbag2 directory) with {DISPLACEMENT} and optionally {SHAFT} and {VELOCITY}. Without a phase or omega "
+          f"the forcing period is unknown: windows are then counted in periods of the dominant frequency, and so is "
+          f"the period n.")
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="rotor-monitor", description="Offline tools of the rotor twin's monitor.")
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    sc = sub.add_parser(
-        "classify", help="classify the motion in a recorded orbit",
-        description="Classify a recorded orbit as periodic (period n), quasi-periodic, chaotic, transient or "
-                    "unbounded, per sliding window and for the whole series (docs/CLASSIFIER.md).",
-        epilog="FILE: CSV with a header 't,x,y[,phase]' (SI units; optional columns omega, vx, vy); NPZ with "
-               "arrays t, x, y and optional phase (rad per sample), omega (rad/s), vx, vy, air_gap_m; or an "
-               "MCAP bag (file or rosbag2 directory) with /rotor/displacement and optionally /rotor/shaft and "
-               "/rotor/velocity. Without a phase or omega the forcing period is unknown: windows are then "
-               "counted in periods of the dominant frequency, and so is the period n.")
+
+def add_args(sc: argparse.ArgumentParser) -> None:
     sc.add_argument("file", metavar="FILE", help="CSV, NPZ or MCAP file (or a rosbag2 directory)")
     sc.add_argument("--json", action="store_true", help="print JSON: {class, period, windows: [...], ...}")
     sc.add_argument("--window", type=float, default=WINDOW_REV, metavar="N",
@@ -41,6 +41,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="air gap c0 in m: adds the rub fraction (share of samples with r/c0 > 1)")
     sc.add_argument("--section-phase", type=float, default=0.0, metavar="RAD",
                     help="shaft phase of the Poincaré section (default 0)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """``rotor-monitor``: this command alone."""
+    ap = argparse.ArgumentParser(prog="rotor-monitor", description="Offline tools of the rotor twin's monitor.")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    add_command(sub, "classify", sys.modules[__name__])
     return ap
 
 
@@ -76,7 +83,11 @@ def summary(path: str, n_samples: int, v: Verdict) -> str:
     return "\n".join(lines)
 
 
-def cmd_classify(args) -> int:
+def run(args: argparse.Namespace) -> int:
+    for name in ("window", "hop", "air_gap"):
+        require_positive(f"--{name.replace('_', '-')}", getattr(args, name))
+    if not math.isfinite(args.section_phase):
+        raise ParameterError(f"--section-phase: expected a finite angle in rad, got {args.section_phase!r}")
     series = load_series(args.file, air_gap_m=args.air_gap)
     try:
         v = classify_series(series, args.window, args.hop, args.section_phase)
@@ -90,32 +101,9 @@ def cmd_classify(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    ap = build_parser()
-    try:
-        args = ap.parse_args(argv)
-    except SystemExit as exc:  # --help (0) or a usage error (2)
-        return int(exc.code or 0)
-    if args.command == "classify":
-        for name in ("window", "hop", "air_gap"):
-            val = getattr(args, name)
-            if val is not None and not (math.isfinite(val) and val > 0):
-                print(f"rotor-monitor: error: --{name.replace('_', '-')}: expected a positive number, got {val!r}",
-                      file=sys.stderr)
-                return 2
-        if not math.isfinite(args.section_phase):
-            print(f"rotor-monitor: error: --section-phase: expected a finite angle in rad, got {args.section_phase!r}",
-                  file=sys.stderr)
-            return 2
-        try:
-            return cmd_classify(args)
-        except SeriesError as exc:
-            print(f"rotor-monitor: error: {exc}", file=sys.stderr)
-            return 2
-        except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error of ours
-            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (no flush error at exit)
-            return 0
-    return 2  # pragma: no cover (argparse requires a command)
+def main(argv: list[str] | None = None) -> int:
+    """The ``rotor-monitor`` entry point."""
+    return invoke(build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -1,22 +1,23 @@
-"""Render the parameter reference, docs/PARAMETERS.md, from the tables the nodes declare from.
+"""Print the parameter reference, docs/PARAMETERS.md.
 
-    .venv/bin/python -m rotor_monitor.cli.docs > docs/PARAMETERS.md
+    rotor-twin docs > docs/PARAMETERS.md
 
-The twin's set comes from the field metadata of :mod:`rotor_sim.model.params` (unit, description,
-range), the node options from the ``OPTIONS`` table of each node module, and which twin
-parameters a running node accepts from its ``LIVE`` set; nothing is typed twice.
-``tests/test_param_docs.py`` fails when the file and the tables differ.  Importing the node
-modules needs rclpy (as the nodes do).
+It is rendered from the tables the nodes declare their parameters from: the twin's set from
+the field metadata of rotor_sim/model/params.py (unit, description, range), the node options
+from the OPTIONS table of each node module, and which twin parameters a running node accepts
+from its LIVE set; nothing is typed twice.  tests/docs/test_param_docs.py fails when the file
+and the tables differ.  Importing the node modules needs rclpy (as the nodes do).
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import sys
 
 from rotor_sim.model.params import SECTIONS, TwinParams, describe_range, field_specs
 
-COMMAND = ".venv/bin/python -m rotor_monitor.cli.docs > docs/PARAMETERS.md"
+COMMAND = "rotor-twin docs > docs/PARAMETERS.md"
 
 #: (package, executable, ROS node name, module holding OPTIONS and LIVE)
 NODES = (
@@ -32,7 +33,7 @@ HEADER = f"""# Parameters
 
 > Generated from `rotor_sim/model/params.py` and the nodes' `OPTIONS` tables: do not edit by hand.
 > Regenerate with `{COMMAND}`;
-> `tests/test_param_docs.py` fails when this file and the tables differ.
+> `tests/docs/test_param_docs.py` fails when this file and the tables differ.
 
 Every node takes its parameters from a ROS 2 parameters file (`--ros-args --params-file FILE`,
 files in `ros_ws/config/`, written by `make presets`) and from `-p name:=value`. The twin's
@@ -115,10 +116,10 @@ def render() -> str:
     return "\n".join(out) + "\n"
 
 
-def main() -> int:
+def add_args(parser: argparse.ArgumentParser) -> None:
+    """No arguments: the reference goes to stdout."""
+
+
+def run(args: argparse.Namespace) -> int:
     sys.stdout.write(render())
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,5 +1,8 @@
-"""``rotor-twin orbit``: one parameter point on one page (time series, orbit and stator,
-Poincaré map, whirl spectrum), titled with its reference label."""
+"""One point: time series, orbit, Poincaré map and spectrum in one PNG.
+
+Integrate a preset (continuous PD law) past its transient and draw it on one page (time series,
+orbit and stator, Poincaré map, whirl spectrum), titled with its reference label.
+"""
 
 from __future__ import annotations
 
@@ -8,15 +11,13 @@ from pathlib import Path
 
 import numpy as np
 from rotor_sim.model.groups import groups
-from rotor_sim.model.params import ParameterError, TwinParams
+from rotor_sim.model.params import ParameterError
 
-from rotor_monitor.sweeps import figures as plots
-from rotor_monitor.sweeps.orbit_data import orbit_data
-from rotor_monitor.sweeps.reference_labels import reference_label
-from rotor_monitor.sweeps.scaling import to_si
+from rotor_monitor.cli.common import add_param_args, params_from_args, run_label
 
 
 def add_args(sp: argparse.ArgumentParser) -> None:
+    add_param_args(sp)
     sp.add_argument("--out", metavar="FILE", default=None, help="PNG to write (default orbit-<preset>.png)")
     sp.add_argument("--transient", type=int, default=500, metavar="REV", help="revolutions discarded (default 500)")
     sp.add_argument("--revs", type=int, default=400, metavar="REV", help="revolutions drawn (default 400)")
@@ -38,14 +39,23 @@ def parse_state(text: str | None) -> np.ndarray | None:
     return z
 
 
-def run(p: TwinParams, source: str, args) -> int:
-    if args.revs < 8 or args.transient < 0 or args.record < 0:
-        raise ParameterError("--revs: at least 8; --transient, --record: >= 0")
+def run(args: argparse.Namespace) -> int:
+    p, _ = params_from_args(args)
+    if args.revs < 8:
+        raise ParameterError(f"--revs: expected at least 8 revolutions, got {args.revs}")
+    for name in ("transient", "record"):
+        if getattr(args, name) < 0:
+            raise ParameterError(f"--{name}: expected >= 0 revolutions, got {getattr(args, name)}")
     if p.rotor.spin_speed_rad_s <= 0:
         raise ParameterError("rotor.spin_speed_rad_s: an orbit figure needs a turning shaft")
     z0 = parse_state(args.state)
+    from rotor_monitor.sweeps import figures as plots  # matplotlib and the integrators: only when drawing
+    from rotor_monitor.sweeps.orbit_data import orbit_data
+    from rotor_monitor.sweeps.reference_labels import reference_label
+    from rotor_monitor.sweeps.scaling import to_si
+
     s0 = None if z0 is None else to_si(z0, p)
-    label = (args.preset or "default") if not args.config else Path(args.config).stem
+    label = run_label(args)
     out = Path(args.out) if args.out else Path(f"orbit-{label}.png")
     od = orbit_data(p, s0, n_transient=args.transient, n_rev=args.revs)
     g = groups(p)

@@ -1,7 +1,12 @@
-"""``rotor-twin params``: the whole parameter set and everything derived from it."""
+"""Print the parameter set and everything derived from it.
+
+The whole parameter set, the dimensionless groups of MODEL.md §2, the static sag, the natural
+frequencies, the linearised bearing and the stability margin of the gains.
+"""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from dataclasses import asdict
@@ -9,6 +14,16 @@ from dataclasses import asdict
 from rotor_sim.analysis.linear import frequencies, linear_bearing, stability
 from rotor_sim.model.groups import groups, pole_constant, sag_of
 from rotor_sim.model.params import TwinParams, to_ros_yaml
+
+from rotor_monitor.cli.common import add_param_args, json_safe, params_from_args
+
+
+def add_args(parser: argparse.ArgumentParser) -> None:
+    add_param_args(parser)
+    out = parser.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="machine-readable JSON (SI keys)")
+    out.add_argument("--ros-params", action="store_true",
+                     help="the set as a ROS 2 parameters YAML file (for --params-file)")
 
 
 def derived(p: TwinParams, source: str) -> dict:
@@ -40,17 +55,6 @@ def derived(p: TwinParams, source: str) -> dict:
     }
 
 
-def json_safe(obj):
-    """Replace NaN and ±inf (not JSON) by None, recursively."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    return obj
-
-
 def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:.6g}" if math.isfinite(v) else str(v)
@@ -80,7 +84,11 @@ def render_text(doc: dict) -> str:
     return "\n".join(lines)
 
 
-def run(p: TwinParams, source: str, as_json: bool, as_ros: bool) -> int:
+def run(args: argparse.Namespace) -> int:
+    return print_params(*params_from_args(args), as_json=args.json, as_ros=args.ros_params)
+
+
+def print_params(p: TwinParams, source: str, as_json: bool = False, as_ros: bool = False) -> int:
     if as_ros:
         print(to_ros_yaml(p, header=f"# rotor twin parameters ({source}); SI units\n"), end="")
     elif as_json:

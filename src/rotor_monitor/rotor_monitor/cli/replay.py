@@ -1,24 +1,44 @@
-"""``rotor-twin replay BAG``: republish a recorded bag with its original timing (and /clock).
+"""Republish a recorded bag with its original timing and /clock.
 
-An in-process rclpy publisher: one publisher per topic with the QoS the twin uses (reliable,
-volatile), the serialized messages published as they were recorded (no decoding), message i
-sent at ``start + (log_time_i - log_time_0) / rate``.  /clock is republished when it is in the
-bag; a bag without it gets a /clock made from the header stamps (the simulation time).  The
-replay waits (``wait_s``) until every replayed topic has a subscriber, so a monitor started
-just before it sees the bag from its first message (then it waits half a second more, for the
-subscribers' other readers to match too).  At the end it waits until every subscriber has
-acknowledged every message (reliable delivery repairs a lost sample only while its publisher
-exists).
+Publish every message of a rosbag2 bag (OUT/bag of a run) as it was recorded (serialized, not
+decoded), message i at start + (log_time_i - log_time_0) / rate, one publisher per topic with
+the twin's QoS (reliable, volatile).  /clock is republished when it is in the bag; a bag
+without it gets a /clock made from the header stamps (the simulation time).  The replay waits
+(--wait) until every replayed topic has a subscriber, so a monitor started just before sees
+the bag from its first message (then half a second more, for the subscribers' other readers
+to match too).  At the end it waits until every subscriber has acknowledged every message
+(reliable delivery repairs a lost sample only while its publisher exists).
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
 
 from rotor_sim.model.params import ParameterError
+from rotor_sim.ros.topics import CLOCK
 
-from rotor_monitor.record.bag_recovery import BagReadError, read_messages, topic_types
+from rotor_monitor.cli.common import require_positive, require_range
+from rotor_monitor.record.bag_recovery import read_messages, topic_types
+
+
+def add_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bag", help="bag directory")
+    parser.add_argument("--rate", type=float, default=1.0, metavar="R", help="speed factor (default 1)")
+    parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
+    parser.add_argument("--loop", action="store_true", help="start over at the end, until interrupted")
+    parser.add_argument("--wait", type=float, default=5.0, metavar="S",
+                        help="wait up to S s for a subscriber on every topic before starting (default 5)")
+    parser.add_argument("--domain-id", type=int, default=None, metavar="N", help="ROS_DOMAIN_ID to publish on")
+
+
+def run(args: argparse.Namespace) -> int:
+    if not (0 <= args.wait < float("inf")):
+        raise ParameterError(f"--wait: expected >= 0 s, got {args.wait}")
+    require_range("--domain-id", args.domain_id, 0, 232)
+    replay(args.bag, args.rate, args.topics, args.loop, args.wait, args.domain_id)
+    return 0
 
 
 def _select(bag: Path, topics: list[str] | None) -> dict[str, str]:
@@ -36,8 +56,7 @@ def _select(bag: Path, topics: list[str] | None) -> dict[str, str]:
 def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, loop: bool = False,
            wait_s: float = 5.0, domain_id: int | None = None, qos_depth: int = 1000, quiet: bool = False) -> dict:
     """Replay ``bag``; returns ``{"published": {topic: n}, "wall_s": s, "loops": n}``."""
-    if not (rate > 0):
-        raise ParameterError(f"--rate: expected a positive factor, got {rate}")
+    require_positive("--rate", rate, "a positive factor")
     bag = Path(bag)
     selected = _select(bag, topics)
     import rclpy
@@ -56,8 +75,8 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
     node = rclpy.create_node("rotor_twin_replay", context=ctx)
     qos = QoSProfile(depth=qos_depth, reliability=ReliabilityPolicy.RELIABLE)
     pubs = {t: node.create_publisher(message_class(ty), t, qos) for t, ty in selected.items()}
-    synth_clock = "/clock" not in topic_types(bag)
-    clock_pub = node.create_publisher(Clock, "/clock", qos) if synth_clock else None
+    synth_clock = CLOCK not in topic_types(bag)
+    clock_pub = node.create_publisher(Clock, CLOCK, qos) if synth_clock else None
     published = {t: 0 for t in selected}
     loops, t_start = 0, time.monotonic()
     try:
@@ -111,11 +130,3 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
             print(f"  {t:28s} {n}")
     return out
 
-
-def run(bag: str, rate: float, topics: list[str] | None, loop: bool, wait_s: float,
-        domain_id: int | None) -> int:
-    try:
-        replay(bag, rate, topics, loop, wait_s, domain_id)
-    except BagReadError as exc:
-        raise ParameterError(str(exc)) from None
-    return 0

@@ -1,14 +1,21 @@
-"""``rotor-twin run``: the three nodes as separate processes over DDS, headless, bounded.
+"""Run the twin: simulator, controller and monitor nodes over DDS.
 
-Writes into the output directory: ``params.yaml`` (the ROS 2 parameters file every node was
-given), ``logs/<node>.log``, ``sim_stats.json``, ``monitor_summary.json`` and
-``summary.json`` (what is printed at the end); unless recording is off, the monitor's
-rosbag2 bag ``bag/`` and its Rerun recording ``twin.rrd`` (docs/RECORDING.md).
+Start the three nodes as separate processes over Fast DDS (what ros2 launch does), headless,
+for a bounded simulated time; stop them all on exit or on SIGINT/SIGTERM; exit non-zero when a
+node failed.  A --config file may also hold node sections (rotor_sim: / rotor_controller: /
+rotor_monitor: with ros__parameters:), as --params-file would; the command's own flags win.
+
+Writes into the output directory: params.yaml (the ROS 2 parameters file every node was
+given), logs/<node>.log, sim_stats.json, monitor_summary.json and summary.json (what is
+printed at the end); unless recording is off, the monitor's rosbag2 bag bag/ and its Rerun
+recording twin.rrd (docs/RECORDING.md).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import os
 import shutil
 import signal
@@ -19,9 +26,54 @@ import yaml
 from rotor_sim.analysis.linear import stability
 from rotor_sim.model.params import ROS_WILDCARD, ParameterError, TwinParams
 
-from rotor_monitor.cli.params import json_safe
+from rotor_monitor.cli.common import (
+    add_param_args,
+    json_safe,
+    params_from_args,
+    require_positive,
+    require_range,
+    run_label,
+)
 from rotor_monitor.launch.params_file import NODES, write_params_file
-from rotor_monitor.launch.supervisor import NodeProcess, Supervisor, isolated_env, node_argv
+from rotor_monitor.viz.rerun_stream import MODES as RERUN_MODES
+
+BAG_DIR, RRD_FILE = "bag", "twin.rrd"
+
+
+def add_args(parser: argparse.ArgumentParser) -> None:
+    add_param_args(parser)
+    parser.add_argument("--duration", type=float, default=10.0, metavar="S", help="simulated seconds (default 10)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="deterministic: the simulator waits for the controller each control period")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="output directory (created; default runs/<date-time>-<preset>)")
+    parser.add_argument("--real-time-factor", type=float, default=1.0, metavar="R",
+                        help="simulated seconds per wall second in real-time mode (default 1)")
+    parser.add_argument("--run-up", type=float, default=1.0, metavar="S",
+                        help="start at rest and run up to speed in S simulated seconds (default 1; 0 = start at "
+                             "speed)")
+    parser.add_argument("--domain-id", type=int, default=None, metavar="N",
+                        help="ROS_DOMAIN_ID for the nodes (default: the environment's)")
+    parser.add_argument("--allow-unstable", action="store_true",
+                        help="run even when the linearised loop is unstable")
+    parser.add_argument("--no-record", action="store_true",
+                        help="do not record the topics to OUT/bag (rosbag2 MCAP, docs/RECORDING.md)")
+    parser.add_argument("--rerun", choices=RERUN_MODES, default="save",
+                        help="stream to Rerun: save OUT/twin.rrd (default), serve on 127.0.0.1:9876, connect to a "
+                             "viewer, spawn one, or off")
+
+
+def run(args: argparse.Namespace) -> int:
+    p, source = params_from_args(args)
+    require_positive("--duration", args.duration, "a positive number of seconds")
+    require_range("--real-time-factor", args.real_time_factor, 0.01, 100)
+    if not (0 <= args.run_up < math.inf):
+        raise ParameterError(f"--run-up: expected >= 0 s, got {args.run_up}")
+    require_range("--domain-id", args.domain_id, 0, 232)
+    out = Path(args.out) if args.out else Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{run_label(args)}"
+    return run_twin(p, source, args.duration, args.lockstep, out, args.real_time_factor, args.run_up,
+                    args.allow_unstable, args.domain_id, record=not args.no_record, rerun=args.rerun,
+                    config=args.config)
 
 
 def prepare_out_dir(out: Path) -> Path:
@@ -49,9 +101,6 @@ def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_u
             sim["qos_depth"] = monitor["qos_depth"] = 10000
             return {"rotor_sim": sim, "rotor_monitor": monitor, "rotor_controller": {"output_qos_depth": 10000}}
     return {"rotor_sim": sim, "rotor_monitor": monitor}
-
-
-BAG_DIR, RRD_FILE = "bag", "twin.rrd"
 
 
 def _niced(name: str, lockstep: bool, record: bool) -> list[str]:
@@ -101,10 +150,10 @@ def merged_node_options(from_file: dict, from_flags: dict) -> dict:
     return out
 
 
-def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
-        run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
-        timeout_s: float | None = None, record: bool = True, rerun: str = "save",
-        config: str | Path | None = None) -> int:
+def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
+             run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
+             timeout_s: float | None = None, record: bool = True, rerun: str = "save",
+             config: str | Path | None = None) -> int:
     report = stability(p)
     if not report.stable and not allow_unstable:
         raise ParameterError("the linearised loop is unstable: " + "; ".join(report.reasons)
@@ -114,6 +163,8 @@ def run(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path
     options = merged_node_options(config_node_options(config),
                                   node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun))
     params_file = write_params_file(out / "params.yaml", p, options, source)
+    from rotor_monitor.launch.supervisor import NodeProcess, Supervisor, isolated_env, node_argv
+
     sup = Supervisor(isolated_env(domain_id))
     nodes = {name: NodeProcess(name, _niced(name, lockstep, record) + node_argv(module, [params_file]),
                                out / "logs" / f"{name}.log") for name, module in NODES.items()}

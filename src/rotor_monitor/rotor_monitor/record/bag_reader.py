@@ -24,12 +24,9 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from rotor_sim.ros.topics import DISPLACEMENT, SHAFT, TOPICS, VELOCITY
 
 from rotor_monitor.motion.series import SeriesError
-
-DISPLACEMENT = "/rotor/displacement"
-SHAFT = "/rotor/shaft"
-VELOCITY = "/rotor/velocity"
 
 
 def mcap_files(path: Path) -> list[Path]:
@@ -111,7 +108,7 @@ def read_bag(path) -> dict[str, np.ndarray]:
     for f in mcap_files(path):
         _read_one(f, out)
     if not out["disp"]:
-        raise SeriesError(f"{path}: no {DISPLACEMENT} messages (geometry_msgs/msg/PointStamped) in the bag")
+        raise SeriesError(f"{path}: no {DISPLACEMENT} messages ({TOPICS[DISPLACEMENT].type}) in the bag")
     t_ns = np.array([r[0] for r in out["disp"]], dtype=np.int64)
     disp = np.array(out["disp"], dtype=np.float64)
     data = {"t": (t_ns - t_ns[0]) * 1e-9, "x": disp[:, 1], "y": disp[:, 2]}

@@ -4,17 +4,16 @@ A recorder that is killed (SIGKILL, power loss) leaves an MCAP file without its 
 footer; the last chunk may be cut in half.  Every chunk written before is complete and
 checksummed, so the messages in them can be read.  :func:`read_messages` refuses such a file
 with a :class:`BagReadError` that says what can be recovered; :func:`recover_bag` rewrites a
-readable bag (a new directory) from it; nothing in here knows about the rotor twin::
+readable bag (a new directory) from it; nothing in here knows about the rotor twin.  The
+command line is ``rotor_monitor.cli.bag``::
 
-    python -m rotor_monitor.record.bag_recovery BAG            # report, then write BAG_recovered/
-    python -m rotor_monitor.record.bag_recovery BAG --check    # report only (exit 1 when damaged)
+    rotor-twin bag check BAG      # report only (exit 1 when damaged)
+    rotor-twin bag recover BAG    # report, then write BAG_recovered/
 """
 
 from __future__ import annotations
 
-import argparse
 import struct
-import sys
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -177,7 +176,7 @@ def bag_files(bag: str | Path) -> list[Path]:
 
 
 def recovery_hint(bag: Path) -> str:
-    return f"rewrite a readable bag with: python -m rotor_monitor.record.bag_recovery {bag}"
+    return f"rewrite a readable bag with: rotor-twin bag recover {bag}"
 
 
 def read_messages(bag: str | Path, topics: Iterable[str] | None = None, strict: bool = True) -> Iterator[BagMessage]:
@@ -267,32 +266,3 @@ def recover_bag(bag: str | Path, out: str | Path | None = None, compression: str
         writer.close()
     return RecoveryReport(bag, target, scans, writer.message_count, {t.name: t.count for t in writer.topics.values()})
 
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m rotor_monitor.record.bag_recovery",
-                                 description="Check a rosbag2 MCAP bag and rewrite a readable copy of a "
-                                             "truncated or damaged one (everything up to the last complete chunk).")
-    ap.add_argument("bag", help="bag directory (or a single .mcap file)")
-    ap.add_argument("--out", help="directory of the rewritten bag (default BAG_recovered)")
-    ap.add_argument("--check", action="store_true", help="only report; exit 1 when a file is damaged")
-    args = ap.parse_args(argv)
-    try:
-        scans = [scan_mcap(f) for f in bag_files(args.bag)]
-    except BagReadError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    for s in scans:
-        print(s.describe())
-    if args.check:
-        return 0 if all(s.complete for s in scans) else 1
-    try:
-        rep = recover_bag(args.bag, args.out)
-    except (OSError, BagReadError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"wrote {rep.target}: {rep.messages} messages")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
