@@ -84,7 +84,7 @@ def test_the_book_forgets_old_answers_but_keeps_the_newest():
 def test_an_overdue_sample_is_resent_once_per_timeout_and_keeps_its_first_send_time():
     from rotor_sim.engine.sim_stats import SimStats
 
-    st = SimStats(T)
+    st = SimStats()
     st.sent(7, 0.0)
     assert not st.overdue(7, 0.4, 0.5) and st.overdue(7, 0.6, 0.5)
     st.sent(7, 0.6)  # resent: the next resend is due 0.5 s later, not at once

@@ -11,59 +11,58 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rotor_sim.analysis.linear import stability
 from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.log_throttle import KindThrottle
 from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.stamp_join import StampJoin
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, VELOCITY, qos_profile
+from rotor_sim.ros.twin_node import TwinNode
 from sensor_msgs.msg import JointState
 
 from rotor_controller.law.derivative_filter import FilteredDerivative
 from rotor_controller.law.pd_law import law_vector, pole_currents
 
 OPTIONS = (
-    Option("velocity_source", "measured", "", "measured: /rotor/velocity; filtered_derivative: differentiate "
-           "/rotor/displacement through a first-order filter", choices=("measured", "filtered_derivative")),
-    Option("derivative_cutoff_hz", 200.0, "Hz", "cut-off of the derivative filter", 0.1, 1e6),
-    Option("output_qos_depth", 1000, "1", "history depth of /amb/coil_currents (reliable QoS): how far a "
+    Option("velocity_source", "measured", "", f"measured: {VELOCITY}; filtered_derivative: differentiate "
+           f"{DISPLACEMENT} through a first-order filter", choices=("measured", "filtered_derivative"), live=True),
+    Option("derivative_cutoff_hz", 200.0, "Hz", "cut-off of the derivative filter", 0.1, 1e6, live=True),
+    Option("output_qos_depth", 1000, "1", f"history depth of {COIL_CURRENTS} (reliable QoS): how far a "
            "recording monitor may lag before it loses answers", 1, 1000000),
     Option("qos_depth", 10, "1", "history depth of the input topics (reliable QoS): samples queued while an "
            "answer is computed are answered in turn (the simulator applies each by its stamp and ignores "
            "stale ones); 1 = answer only the newest sample", 1, 100000),
-    Option("stale_after_s", 1.0, "s", "report ERROR on /diagnostics when no displacement or velocity sample "
+    Option("stale_after_s", 1.0, "s", f"report ERROR on {DIAGNOSTICS} when no displacement or velocity sample "
            "arrived for this long (wall time; only once a first sample came: before that it is waiting); keep it "
            "above the simulator's lockstep_resend_s, a normal pause in lockstep",
-           0.05, 3600.0),
+           0.05, 3600.0, live=True),
 )
 LIVE = frozenset({"controller.mode", "controller.kp_a_per_m", "controller.kd_as_per_m", "amb.bias_current_a"})
-PENDING_MAX = 1000  # displacement samples kept while waiting for their velocity
+PENDING_MAX = 1000  # samples kept while waiting for their displacement or velocity
 
 
-class ControllerNode(Node):
+class ControllerNode(TwinNode):
+    OPTIONS = OPTIONS
+    LIVE = LIVE
+
     def __init__(self):
         super().__init__("rotor_controller")
-        self.params = declare_twin_params(self)
-        self.opt = declare_options(self, OPTIONS)
         self.G = law_vector(self.params)
         pole_currents((0.0, 0.0, 0.0, 0.0), self.G)  # compile the law now, not on the first sample
         self.filters = [FilteredDerivative(self.params.control_period_s, self.opt["derivative_cutoff_hz"])
                         for _ in range(2)]
-        self.pending: dict[int, tuple] = {}
-        self.velocity: dict[int, tuple[float, float]] = {}
+        self.join = StampJoin(("displacement", "velocity"), PENDING_MAX)  # measured mode: by stamp
         self.answered = 0
         self.warn = KindThrottle(self.get_logger())
         self.dropped = 0
-        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        out_qos = QoSProfile(depth=self.opt["output_qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        self.pub = self.create_publisher(JointState, "/amb/coil_currents", out_qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", out_qos)
-        self.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
-        self.create_subscription(Vector3Stamped, "/rotor/velocity", self.on_velocity, qos)
-        on_set_validator(self, OPTIONS, lambda: self.params, LIVE, self.apply_changes)
-        self.create_timer(1.0, self.publish_diagnostics)
+        qos = qos_profile(self.opt["qos_depth"])
+        out_qos = qos_profile(self.opt["output_qos_depth"])
+        self.pub = self.create_publisher(JointState, COIL_CURRENTS, out_qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, out_qos)
+        self.create_subscription(PointStamped, DISPLACEMENT, self.on_displacement, qos)
+        self.create_subscription(Vector3Stamped, VELOCITY, self.on_velocity, qos)
         self.resets = 0
         self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], self._input_topics, self.new_run,
                                  lambda: {"resets": self.resets})
@@ -80,59 +79,47 @@ class ControllerNode(Node):
         """Answer a displacement sample (once its velocity is known, in ``measured`` mode)."""
         x, y = msg.point.x, msg.point.y
         if not (math.isfinite(x) and math.isfinite(y)):
-            return self._bad("/rotor/displacement", f"non-finite x={x}, y={y}")
+            return self._bad(DISPLACEMENT, f"non-finite x={x}, y={y}")
         k = ns_from_stamp(msg.header.stamp)
         self.input.sample(k)
         if self.opt["velocity_source"] == "filtered_derivative":
             vx, vy = self.filters[0].update(x), self.filters[1].update(y)
             return self.answer(msg.header.stamp, x, y, vx, vy)
-        if k in self.velocity:
-            vx, vy = self.velocity.pop(k)
-            return self.answer(msg.header.stamp, x, y, vx, vy)
-        self.pending[k] = (msg.header.stamp, x, y)
-        self._trim()
+        self._joined(self.join.add("displacement", k, (msg.header.stamp, x, y)))
 
     def on_velocity(self, msg: Vector3Stamped):
         vx, vy = msg.vector.x, msg.vector.y
         if not (math.isfinite(vx) and math.isfinite(vy)):
-            return self._bad("/rotor/velocity", f"non-finite vx={vx}, vy={vy}")
+            return self._bad(VELOCITY, f"non-finite vx={vx}, vy={vy}")
         if self.opt["velocity_source"] != "measured":
             return
         k = ns_from_stamp(msg.header.stamp)
         self.input.sample()
-        if k in self.pending:
-            stamp, x, y = self.pending.pop(k)
-            return self.answer(stamp, x, y, vx, vy)
-        self.velocity[k] = (vx, vy)
-        self._trim()
+        self._joined(self.join.add("velocity", k, (vx, vy)))
+
+    def _joined(self, sample) -> None:
+        """Answer a sample whose displacement and velocity are both in (``measured`` mode)."""
+        if sample is not None:
+            (stamp, x, y), (vx, vy) = sample["displacement"], sample["velocity"]
+            self.answer(stamp, x, y, vx, vy)
 
     # -- input health ----------------------------------------------------------------------
     def _input_topics(self) -> str:
-        return "/rotor/displacement" + (", /rotor/velocity" if self.opt["velocity_source"] == "measured" else "")
+        return DISPLACEMENT + (f", {VELOCITY}" if self.opt["velocity_source"] == "measured" else "")
 
     def new_run(self) -> str:
         """A restarted simulator: what is kept per sample index belongs to the old run."""
-        self.pending.clear()
-        self.velocity.clear()
+        self.join.clear()
         self.filters = [FilteredDerivative(self.params.control_period_s, self.opt["derivative_cutoff_hz"])
                         for _ in range(2)]
         self.resets += 1
         return "pending samples dropped"
-
-    def _trim(self):
-        for d in (self.pending, self.velocity):
-            while len(d) > PENDING_MAX:
-                d.pop(next(iter(d)))
 
     def answer(self, stamp, x, y, vx, vy):
         self.pub.publish(currents_msg(stamp, pole_currents((x, y, vx, vy), self.G)))
         self.answered += 1
 
     def apply_changes(self, candidate, opts):
-        for key in ("qos_depth", "output_qos_depth"):
-            if key in opts:
-                return f"{key}: cannot change while running"
-
         report = stability(candidate)
         if not report.stable:
             old, new = self.params.flat(), candidate.flat()
@@ -160,7 +147,7 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    return run_node(ControllerNode, "controller_node", __doc__, OPTIONS, args)
+    return run_node(ControllerNode, "controller_node", __doc__, args)
 
 
 if __name__ == "__main__":

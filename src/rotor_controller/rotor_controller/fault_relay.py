@@ -21,12 +21,12 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rotor_sim.ros.log_throttle import KindThrottle
 from rotor_sim.ros.messages import currents_from_msg, currents_msg, diagnostic, ns_from_stamp, period_ns
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.topics import COIL_CURRENTS, COIL_CURRENTS_RAW, DIAGNOSTICS, qos_profile
+from rotor_sim.ros.twin_node import TwinNode
 from sensor_msgs.msg import JointState
 
 from rotor_controller.faults.answer_delay import MAX_DELAY, AnswerDelay
@@ -34,30 +34,28 @@ from rotor_controller.law.pd_law import law_vector
 
 OPTIONS = (
     Option("delay_periods", 0, "1", "extra delay of the answers in control periods (counted by stamps); adds to "
-           "the simulator's own delay", 0, MAX_DELAY),
-    Option("drop_rate", 0.0, "1", "probability that an answer is dropped", 0.0, 1.0),
+           "the simulator's own delay", 0, MAX_DELAY, live=True),
+    Option("drop_rate", 0.0, "1", "probability that an answer is dropped", 0.0, 1.0, live=True),
     Option("seed", 0, "1", "seed of the drop generator (the same seed drops the same answers)", 0, 2**31 - 1),
     Option("qos_depth", 1000, "1", "history depth of both topics (reliable QoS)", 1, 100000),
 )
 
 
-class FaultRelay(Node):
+class FaultRelay(TwinNode):
+    OPTIONS = OPTIONS
+
     def __init__(self):
         super().__init__("fault_relay")
-        self.params = declare_twin_params(self)
-        self.opt = declare_options(self, OPTIONS)
         self.period_ns = period_ns(self.params.controller.rate_hz)
         # the bias the sampled PD's delay line holds before its first command (SampledPD)
         self.core = AnswerDelay(self.opt["delay_periods"], self.opt["drop_rate"], self.opt["seed"],
                                 float(law_vector(self.params)[0]))
         self.invalid = 0
         self.warn = KindThrottle(self.get_logger())
-        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        self.pub = self.create_publisher(JointState, "/amb/coil_currents", qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.create_subscription(JointState, "/amb/coil_currents_raw", self.on_answer, qos)
-        on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
-        self.create_timer(1.0, self.publish_diagnostics)
+        qos = qos_profile(self.opt["qos_depth"])
+        self.pub = self.create_publisher(JointState, COIL_CURRENTS, qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
+        self.create_subscription(JointState, COIL_CURRENTS_RAW, self.on_answer, qos)
 
     def on_answer(self, msg: JointState):
         try:
@@ -71,14 +69,11 @@ class FaultRelay(Node):
             self.pub.publish(currents_msg(msg.header.stamp, out))
 
     def apply_changes(self, candidate, opts):
-        for key in ("seed", "qos_depth"):
-            if key in opts:
-                return f"{key}: cannot change while running"
         if "delay_periods" in opts:
             self.core.set_delay(opts["delay_periods"])
         if "drop_rate" in opts:
             self.core.set_drop_rate(opts["drop_rate"])
-        self.opt.update(opts)
+        super().apply_changes(candidate, opts)
         self.get_logger().info(f"now delay {self.core.delay} periods, drop rate {self.core.drop_rate:g}")
         return None
 
@@ -94,7 +89,7 @@ class FaultRelay(Node):
 
 
 def main(args=None):
-    return run_node(FaultRelay, "fault_relay", __doc__, OPTIONS, args)
+    return run_node(FaultRelay, "fault_relay", __doc__, args)
 
 
 if __name__ == "__main__":

@@ -14,24 +14,26 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.stamp_join import StampJoin
+from rotor_sim.ros.topics import DIAGNOSTICS, DISPLACEMENT, MOTION, POINCARE, SHAFT, VELOCITY, qos_profile
+from rotor_sim.ros.twin_node import TwinNode
 from sensor_msgs.msg import JointState
 
 from rotor_monitor.live.growth_watch import GrowthWatch
-from rotor_monitor.live.live_classifier import ClassHistory, LiveClassifier, StampJoiner
+from rotor_monitor.live.live_classifier import ClassHistory, LiveClassifier
 from rotor_monitor.live.loop_summary import LoopSummary
 from rotor_monitor.record.topic_recorder import RECORDED_TOPICS
 from rotor_monitor.ros_tap import RERUN_MODES, Outputs
 
 OPTIONS = (
-    Option("summary_period_s", 1.0, "s", "wall time between /diagnostics summaries", 0.05, 3600.0),
+    Option("summary_period_s", 1.0, "s", f"wall time between {DIAGNOSTICS} summaries", 0.05, 3600.0),
     Option("stale_after_s", 1.0, "s", "no displacement for this long (wall time): the summary is STALE and, once "
-           "samples had arrived, an ERROR names the stale topic (an OK follows when they resume)", 0.05, 3600.0),
+           "samples had arrived, an ERROR names the stale topic (an OK follows when they resume)", 0.05, 3600.0,
+           live=True),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     Option("summary_file", "", "", "write the run's summary (JSON) here on exit; empty = do not"),
     Option("record_dir", "", "", "record record_topics into this rosbag2 (MCAP) bag directory, which must not "
@@ -50,7 +52,7 @@ OPTIONS = (
     Option("rerun_port", 9876, "1", "serve mode: port of the gRPC server (bound to 127.0.0.1 only)", 1, 65535),
     Option("rerun_batch_s", 0.0, "s", "simulated time per batch sent to Rerun; 0 = 2 s for save (a .rrd keeps an "
            "index entry of every batch in memory until it is closed), 0.25 s for a viewer", 0.0, 60.0),
-    Option("classify", True, "", "classify the motion live on sliding windows (/monitor/motion, /monitor/poincare)"),
+    Option("classify", True, "", f"classify the motion live on sliding windows ({MOTION}, {POINCARE})"),
     Option("window_rev", 128.0, "rev", "classification window, shaft revolutions (docs/CLASSIFIER.md)", 32.0, 100000.0),
     Option("hop_rev", 32.0, "rev", "revolutions between two classifications", 1.0, 100000.0),
     Option("growth_warn_rate", 1.002, "1/period", "WARN when the orbit's envelope grows by at least this factor per "
@@ -65,33 +67,34 @@ OPTIONS = (
 )
 
 
-class MonitorNode(Node):
+JOIN_MAX = 5000  # samples kept while waiting for their other parts
+
+
+class MonitorNode(TwinNode):
+    OPTIONS = OPTIONS
+
     def __init__(self):
         super().__init__("rotor_monitor")
-        self.params = declare_twin_params(self)
-        self.opt = declare_options(self, OPTIONS)
         self.summary = LoopSummary(self.params.amb.air_gap_m)
         self.period_ns = period_ns(self.params.controller.rate_hz)
         self.growth = GrowthWatch(self.opt["growth_block_periods"], self.opt["growth_window_blocks"],
                                   self.opt["growth_warn_rate"])
         self.last_report = time.monotonic()
-        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], lambda: "/rotor/displacement",
+        qos = qos_profile(self.opt["qos_depth"])
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
+        self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], lambda: DISPLACEMENT,
                                  self.restart_windows)
         self.outputs = Outputs(self, self.opt, self.params, period_ns(self.params.controller.rate_hz))  # bag, rerun
         # through the outputs' tap: a topic it records is not subscribed twice
-        self.outputs.create_subscription(PointStamped, "/rotor/displacement", self.on_displacement, qos)
-        self.outputs.create_subscription(Vector3Stamped, "/rotor/velocity", self.on_velocity, qos)
+        self.outputs.create_subscription(PointStamped, DISPLACEMENT, self.on_displacement, qos)
+        self.outputs.create_subscription(Vector3Stamped, VELOCITY, self.on_velocity, qos)
         if self.opt["classify"]:
             self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
                                        self.params.numerics.poincare_phase_rad)
-            self.joiner, self.history = StampJoiner(), ClassHistory()
-            self.pub_motion = self.create_publisher(DiagnosticArray, "/monitor/motion", qos)
-            self.pub_poincare = self.create_publisher(PointStamped, "/monitor/poincare", qos)
-            self.outputs.create_subscription(JointState, "/rotor/shaft", self.on_shaft, qos)
-        on_set_validator(self, OPTIONS, lambda: self.params, frozenset(), self.apply_changes)
-        self.timer = self.create_timer(self.opt["summary_period_s"], self.report)
+            self.joiner, self.history = StampJoin(("displacement", "velocity", "shaft"), JOIN_MAX), ClassHistory()
+            self.pub_motion = self.create_publisher(DiagnosticArray, MOTION, qos)
+            self.pub_poincare = self.create_publisher(PointStamped, POINCARE, qos)
+            self.outputs.create_subscription(JointState, SHAFT, self.on_shaft, qos)
         self.create_timer(0.1, self.input.check)
 
     def on_displacement(self, msg: PointStamped):
@@ -123,7 +126,7 @@ class MonitorNode(Node):
         if self.opt["classify"]:
             self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
                                        self.params.numerics.poincare_phase_rad)
-            self.joiner = StampJoiner()
+            self.joiner.clear()
         return "classifier window restarted"
 
     def publish_growth(self, stamp):
@@ -144,10 +147,10 @@ class MonitorNode(Node):
     def join(self, part: str, stamp, values):
         if not self.opt["classify"]:
             return
-        done = self.joiner.add(part, ns_from_stamp(stamp), values)
-        if done is None:
+        k = ns_from_stamp(stamp)
+        d = self.joiner.add(part, k, values)
+        if d is None:
             return
-        k, d = done
         self.live.add(k * 1e-9, *d["displacement"], *d["velocity"], d["shaft"][0])
         if self.live.due():
             self.publish_class(*self.live.classify())
@@ -175,8 +178,11 @@ class MonitorNode(Node):
             self.pub_diag.publish(diagnostic(stamp, "rotor_monitor: motion class", "rotor_monitor", level, text,
                                              values))
 
-    def report(self):
-        """Publish the once-a-second summary."""
+    def diagnostics_period_s(self) -> float:
+        return self.opt["summary_period_s"]
+
+    def publish_diagnostics(self):
+        """Publish the summary of the last ``summary_period_s`` (once a second by default)."""
         now = time.monotonic()
         win = self.summary.window(now - self.last_report)
         self.last_report = now
@@ -192,9 +198,7 @@ class MonitorNode(Node):
         self.input.repeat()  # while stale, like the summary (logged once)
 
     def apply_changes(self, candidate, opts):
-        if set(opts) - {"stale_after_s"}:
-            return f"{', '.join(sorted(set(opts) - {'stale_after_s'}))}: cannot change while running"
-        self.opt.update(opts)
+        super().apply_changes(candidate, opts)
         self.input.watch.stale_after_s = self.opt["stale_after_s"]
         return None
 
@@ -208,7 +212,7 @@ class MonitorNode(Node):
 
 
 def main(args=None):
-    return run_node(MonitorNode, "monitor_node", __doc__, OPTIONS, args)
+    return run_node(MonitorNode, "monitor_node", __doc__, args)
 
 
 if __name__ == "__main__":

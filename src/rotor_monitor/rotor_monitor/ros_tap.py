@@ -14,7 +14,6 @@ QoS its publishers offer.
 from __future__ import annotations
 
 import functools
-import importlib
 import os
 import sys
 import time
@@ -22,18 +21,13 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rotor_sim.ros.topics import COIL_CURRENTS, CONTACT, qos_profile
+from rotor_sim.ros.topics import msg_class as message_class  # re-exported: replay, to-rerun and bench use it
 
 from rotor_monitor.record import cdr_fields
 from rotor_monitor.record.bag_writer import default_qos, qos_dict
 from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder
-
-
-def message_class(type_name: str):
-    """``"geometry_msgs/msg/PointStamped"`` -> the Python message class."""
-    pkg, _, name = type_name.replace("/msg/", "/").partition("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 class Tap:
@@ -70,7 +64,7 @@ class Tap:
             if not found:
                 return False
             type_name = found[0]
-        qos = QoSProfile(depth=self.depth, reliability=ReliabilityPolicy.RELIABLE)
+        qos = qos_profile(self.depth)
         cls = message_class(type_name)
         self.types[topic], self.classes[topic] = type_name, cls
         self.subs[topic] = self.node.create_subscription(cls, topic, functools.partial(self._on, topic), qos,
@@ -163,7 +157,7 @@ class Outputs:
                 self.log.error(f"rerun {mode}: {exc}; not streaming to rerun")
         raw = {}
         if self.rerun is not None:
-            raw = {"/amb/coil_currents": [self._currents], "/rotor/contact": [self._contact]}
+            raw = {COIL_CURRENTS: [self._currents], CONTACT: [self._contact]}
         topics = [t.strip() for t in opt["record_topics"].split(",") if t.strip()]
         self.tap = Tap(node, topics, self.recorder, opt["qos_depth"], raw, poll_s=min(0.1, opt["record_flush_s"] / 2))
         self.create_subscription = self.tap.create_subscription

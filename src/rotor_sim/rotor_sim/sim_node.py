@@ -17,9 +17,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from rclpy.duration import Duration
-from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -29,15 +26,17 @@ from rotor_sim.engine.sim_stats import SimStats
 from rotor_sim.ros.log_throttle import KindThrottle
 from rotor_sim.ros.messages import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, CONTACT, DIAGNOSTICS, DISPLACEMENT, SHAFT, VELOCITY, qos_profile
+from rotor_sim.ros.twin_node import TwinNode
 from rotor_sim.sim_options import LIVE, OPTIONS
 
 
-class SimNode(Node):
+class SimNode(TwinNode):
+    OPTIONS = OPTIONS
+    LIVE = LIVE
+
     def __init__(self):
         super().__init__("rotor_sim")
-        self.params = declare_twin_params(self)
-        self.opt = declare_options(self, OPTIONS)
         run_up = self.opt["run_up_s"] > 0
         self.engine = SimEngine(self.params, state0=self.opt["initial_state"], unbounded_rho=self.opt["unbounded_rho"],
                                 omega0=0.0 if run_up else None)
@@ -46,8 +45,7 @@ class SimNode(Node):
             self.engine.set_spin(self.params.rotor.spin_speed_rad_s,
                                  self.params.rotor.spin_speed_rad_s / self.opt["run_up_s"])
         self.period_ns = period_ns(self.params.controller.rate_hz)
-        self.stats = SimStats(self.params.control_period_s)
-        self.finished = Future()
+        self.stats = SimStats()
         self.warn = KindThrottle(self.get_logger())
         self.last_currents = self.engine.bias_currents.copy()  # applied last (the `hold` fail-safe)
         self.ticks = RealTimeTicks(self.params.control_period_s, self.opt["real_time_factor"],
@@ -57,16 +55,16 @@ class SimNode(Node):
         self.failsafe_engaged = 0  # times the watchdog fired
         self.since_current = 0
         self.failsafe_on = False
-        qos = QoSProfile(depth=self.opt["qos_depth"], reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
-        self.pub_disp = self.create_publisher(PointStamped, "/rotor/displacement", qos)
-        self.pub_vel = self.create_publisher(Vector3Stamped, "/rotor/velocity", qos)
-        self.pub_shaft = self.create_publisher(JointState, "/rotor/shaft", qos)
-        self.pub_contact = self.create_publisher(WrenchStamped, "/rotor/contact", qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", qos)
-        self.create_subscription(JointState, "/amb/coil_currents", self.on_currents, qos)
-        on_set_validator(self, OPTIONS, lambda: self.params, LIVE, self.apply_changes)
-        self.create_timer(1.0, self.publish_diagnostics)
+        qos = qos_profile(self.opt["qos_depth"])
+        self.pub_clock = self.create_publisher(Clock, CLOCK, qos)
+        self.pub_disp = self.create_publisher(PointStamped, DISPLACEMENT, qos)
+        self.pub_vel = self.create_publisher(Vector3Stamped, VELOCITY, qos)
+        self.pub_shaft = self.create_publisher(JointState, SHAFT, qos)
+        self.pub_contact = self.create_publisher(WrenchStamped, CONTACT, qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
+        self.sample_pubs = ((self.pub_clock, CLOCK), (self.pub_disp, DISPLACEMENT), (self.pub_vel, VELOCITY),
+                            (self.pub_shaft, SHAFT), (self.pub_contact, CONTACT))
+        self.create_subscription(JointState, COIL_CURRENTS, self.on_currents, qos)
         self.started = False  # sample 0 sent (once the peers are there)
         self.create_timer(0.02, self.resend)
         if not self.opt["lockstep"]:
@@ -82,9 +80,7 @@ class SimNode(Node):
         self.ticks.sent(k, now)
         fx, fy = e.contact()
         msgs = state_msgs(stamp, *e.state, e.shaft.phase, e.shaft.omega, fx, fy)
-        for pub, topic in ((self.pub_clock, "/clock"), (self.pub_disp, "/rotor/displacement"),
-                           (self.pub_vel, "/rotor/velocity"), (self.pub_shaft, "/rotor/shaft"),
-                           (self.pub_contact, "/rotor/contact")):
+        for pub, topic in self.sample_pubs:
             pub.publish(msgs[topic])
 
     def publish_diagnostics(self):
@@ -188,8 +184,8 @@ class SimNode(Node):
         if not self.started:
             n = self.opt["wait_subscribers"]
             if (min(self.pub_disp.get_subscription_count(), self.pub_vel.get_subscription_count()) >= n
-                    and self.count_publishers("/amb/coil_currents") >= 1
-                    and self.count_subscribers("/amb/coil_currents") >= self.opt["wait_answer_readers"]):
+                    and self.count_publishers(COIL_CURRENTS) >= 1
+                    and self.count_subscribers(COIL_CURRENTS) >= self.opt["wait_answer_readers"]):
                 self.started = True
                 self.publish_sample()
         elif (self.opt["lockstep"] or self.ticks.wall0 is None) and not self.engine.unbounded and \
@@ -197,11 +193,6 @@ class SimNode(Node):
             self.publish_sample()
 
     def apply_changes(self, candidate, opts):
-        for key in ("lockstep", "qos_depth", "stats_file", "real_time_factor", "lockstep_resend_s",
-                    "answer_wait_periods", "wait_subscribers", "wait_answer_readers", "unbounded_rho",
-                    "initial_state"):
-            if key in opts:
-                return f"{key}: cannot change while running"
         try:
             ramp = opts.get("speed_ramp_rad_s2", self.opt["speed_ramp_rad_s2"])
             if candidate.rotor.spin_speed_rad_s != self.params.rotor.spin_speed_rad_s or "speed_ramp_rad_s2" in opts:
@@ -209,9 +200,7 @@ class SimNode(Node):
             self.engine.set_eccentricity(candidate.rotor.eccentricity_m)
         except ValueError as exc:
             return str(exc)
-        self.params = candidate
-        self.opt.update(opts)
-        return None
+        return super().apply_changes(candidate, opts)
 
     def on_exit(self):
         # a reliable reader that is behind gets the rest only while the publisher lives: wait for acks
@@ -236,7 +225,7 @@ class SimNode(Node):
 
 
 def main(args=None):
-    return run_node(SimNode, "sim_node", __doc__, OPTIONS, args)
+    return run_node(SimNode, "sim_node", __doc__, args)
 
 
 if __name__ == "__main__":

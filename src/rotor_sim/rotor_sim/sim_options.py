@@ -1,29 +1,31 @@
 """The simulator node's options (ROS parameters besides the twin set): name, default, unit,
-description and accepted range, one table (docs/PARAMETERS.md is generated from it)."""
+description and accepted range, one table (docs/PARAMETERS.md is generated from it); the
+options marked ``live`` may be changed while the node runs, the others are refused."""
 
 from __future__ import annotations
 
 from rotor_sim.engine.sim_engine import FAILSAFES
 from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.topics import COIL_CURRENTS, DISPLACEMENT, VELOCITY
 
 OPTIONS = (
     Option("lockstep", False, "", "wait for the controller's answer to each sample (deterministic)"),
     Option("real_time_factor", 1.0, "1", "simulated seconds per wall second (real-time mode)", 0.01, 100.0),
-    Option("duration_s", 0.0, "s", "stop after this much simulated time (0 = run until stopped)", 0.0, 1e9),
+    Option("duration_s", 0.0, "s", "stop after this much simulated time (0 = run until stopped)", 0.0, 1e9, live=True),
     Option("max_answer_age_periods", 3, "1", "real time: currents answering a sample older than this many "
-           "periods are stale and ignored (they count as missing for the watchdog)", 0, 1000000),
-    Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages", 1, 1000000),
+           "periods are stale and ignored (they count as missing for the watchdog)", 0, 1000000, live=True),
+    Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages", 1, 1000000, live=True),
     Option("failsafe", "coils_off", "", "currents applied when the watchdog fires (coils_off: the shaft carries "
-           "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES),
+           "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES, live=True),
     Option("speed_ramp_rad_s2", 0.0, "rad/s^2", "rate at which spin-speed changes are approached (0 = at once)",
-           0.0, 1e7),
+           0.0, 1e7, live=True),
     Option("answer_wait_periods", 20.0, "1", "real time: how long a due tick waits for the answer it applies, "
            "in periods after the later of its due time and the publication of the sample answered; then it "
            "holds the newest answer (counted as a late answer). 0 = never wait", 0.0, 100.0),
     Option("max_backlog_periods", 200, "1", "real time: a backlog longer than this is dropped (counted as "
-           "missed and skipped) instead of caught up at the pace of the loop", 1, 1000000),
+           "missed and skipped) instead of caught up at the pace of the loop", 1, 1000000, live=True),
     Option("run_up_s", 0.0, "s", "start at rest and run up to rotor.spin_speed_rad_s in this simulated time "
-           "(0 = start at speed)", 0.0, 1e6),
+           "(0 = start at speed)", 0.0, 1e6, live=True),
     Option("initial_state", [0.0, 0.0, 0.0, 0.0], "m, m, m/s, m/s", "state at t = 0: disk displacement x, y "
            "from the bearing centre and its velocity (start on a chosen orbit: coexisting orbits, jumps)",
            -1.0, 1.0),
@@ -31,9 +33,9 @@ OPTIONS = (
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     Option("lockstep_resend_s", 0.5, "s", "republish a sample not answered within this wall time (lockstep, "
            "and sample 0 in real time)", 0.01, 3600.0),
-    Option("wait_subscribers", 1, "1", "start once this many nodes subscribe to /rotor/displacement and "
-           "/rotor/velocity (the controller, and the monitor) and a controller publishes currents", 0, 100),
-    Option("wait_answer_readers", 0, "1", "also wait until this many nodes subscribe to /amb/coil_currents (this "
+    Option("wait_subscribers", 1, "1", f"start once this many nodes subscribe to {DISPLACEMENT} and "
+           f"{VELOCITY} (the controller, and the monitor) and a controller publishes currents", 0, 100),
+    Option("wait_answer_readers", 0, "1", f"also wait until this many nodes subscribe to {COIL_CURRENTS} (this "
            "simulator counts: 2 with a recording monitor, so that the bag holds the first answers too)", 0, 100),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )

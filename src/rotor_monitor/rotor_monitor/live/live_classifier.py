@@ -4,6 +4,7 @@ Samples arrive one control period at a time.  The buffer keeps the newest ``wind
 shaft revolutions; every ``hop_rev`` revolutions the window is classified with
 :func:`classifier.classify_window`, exactly as ``rotor-monitor classify`` does offline, and
 the new Poincaré points (one per revolution, at the section phase) are handed out once each.
+The node joins the parts of a sample by stamp first (:mod:`rotor_sim.ros.stamp_join`).
 """
 
 from __future__ import annotations
@@ -65,26 +66,6 @@ class LiveClassifier:
             self._last_point_t = float(section.t[new][-1])
         self.last = res
         return res, section.t[new], section.z[new]
-
-
-class StampJoiner:
-    """Joins the displacement, velocity and shaft messages of one sample by their stamp."""
-
-    PARTS = ("displacement", "velocity", "shaft")
-
-    def __init__(self, max_pending: int = 5000):
-        self.pending: dict[int, dict] = {}
-        self.max_pending = max_pending
-
-    def add(self, part: str, stamp_ns: int, values: tuple):
-        """Returns (stamp_ns, {part: values}) once all three parts of a sample are in, else None."""
-        d = self.pending.setdefault(stamp_ns, {})
-        d[part] = values
-        if len(d) == len(self.PARTS):
-            return stamp_ns, self.pending.pop(stamp_ns)
-        while len(self.pending) > self.max_pending:
-            self.pending.pop(next(iter(self.pending)))
-        return None
 
 
 class ClassHistory:

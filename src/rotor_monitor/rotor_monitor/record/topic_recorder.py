@@ -14,27 +14,17 @@ import struct
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+from rotor_sim.ros.topics import MONITOR_TOPICS, PER_SAMPLE_TOPICS, TWIN_TOPICS
+
 from rotor_monitor.record import msg_defs
 from rotor_monitor.record.bag_writer import BagWriter
 
-#: The twin's topics, with their types (docs/TOPICS.md); the monitor records these by default.
-TWIN_TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/rotor/displacement": "geometry_msgs/msg/PointStamped",
-    "/rotor/velocity": "geometry_msgs/msg/Vector3Stamped",
-    "/rotor/shaft": "sensor_msgs/msg/JointState",
-    "/rotor/contact": "geometry_msgs/msg/WrenchStamped",
-    "/amb/coil_currents": "sensor_msgs/msg/JointState",
-    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-}
-#: What the monitor itself publishes (live classification), recorded by default too.
-MONITOR_TOPICS = {
-    "/monitor/motion": "diagnostic_msgs/msg/DiagnosticArray",
-    "/monitor/poincare": "geometry_msgs/msg/PointStamped",
-}
+__all__ = ["MONITOR_TOPICS", "PER_SAMPLE_TOPICS", "RECORDED_TOPICS", "TWIN_TOPICS", "SampleSequence", "TopicRecorder",
+           "stamp_ns", "twin_bag_writer"]
+
+#: The topics the monitor records by default, with their types: the closed loop's (TWIN_TOPICS)
+#: and its own (MONITOR_TOPICS), from the topic table (docs/TOPICS.md).
 RECORDED_TOPICS = {**TWIN_TOPICS, **MONITOR_TOPICS}
-#: Topics published once per control period, stamped k·T (sample k).
-PERIODIC_TOPICS = frozenset(TWIN_TOPICS) - {"/diagnostics"}
 
 
 def stamp_ns(data: bytes) -> int:
@@ -110,7 +100,7 @@ class SampleSequence:
 class TopicRecorder:
     """Counts, and (when ``writer`` is given) records, serialized messages per topic."""
 
-    def __init__(self, writer: BagWriter | None, period_ns: int, periodic: Iterable[str] = PERIODIC_TOPICS):
+    def __init__(self, writer: BagWriter | None, period_ns: int, periodic: Iterable[str] = PER_SAMPLE_TOPICS):
         self.writer = writer
         self.period_ns = period_ns
         self.periodic = frozenset(periodic)

@@ -18,8 +18,7 @@ class SimStats:
     is one that ran more than one period late (it was caught up in a burst).
     """
 
-    def __init__(self, period_s: float):
-        self.period_s = period_s
+    def __init__(self):
         self._sent = np.full(RING, np.nan)
         self._sent_k = np.full(RING, -1, dtype=np.int64)
         self._published = np.full(RING, np.nan)  # last publication (first or resend) of each sample
@@ -31,7 +30,7 @@ class SimStats:
         self.dropped = 0
         self.stale = 0
         self.answers = 0
-        self._t0 = None
+        self._t0 = self._t_last = None  # wall times of the first and the last real-time tick
         self._first_answer = self._last_answer = None
 
     def sent(self, k: int, now: float) -> None:
@@ -83,7 +82,7 @@ class SimStats:
             "latency_p99_s": float(np.nanpercentile(lat, 99)),
             "latency_max_s": float(np.nanmax(lat)),
         }
-        if self._t0 is not None and self.ticks_run > 1:
+        if self.ticks_run > 1:
             out["ticks_run"] = self.ticks_run
             out["tick_lateness_p99_s"] = float(np.percentile(np.array(self.lateness), 99))
             out["wall_s"] = self._t_last - self._t0

@@ -10,6 +10,8 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, CONTACT, DISPLACEMENT, SHAFT, VELOCITY
+
 #: Names of the four poles in /amb/coil_currents (JointState.name), in the law's order.
 POLE_NAMES = ("pole_1_pos_x", "pole_2_pos_y", "pole_3_neg_x", "pole_4_neg_y")
 STATE_FRAME = "amb_stator"  # displacement is measured from the bearing/stator centre
@@ -43,8 +45,7 @@ def state_msgs(stamp, x: float, y: float, vx: float, vy: float, phase: float, om
     c = WrenchStamped()
     c.header = d.header
     c.wrench.force.x, c.wrench.force.y = float(fx), float(fy)
-    return {"/clock": Clock(clock=stamp), "/rotor/displacement": d, "/rotor/velocity": v, "/rotor/shaft": s,
-            "/rotor/contact": c}
+    return {CLOCK: Clock(clock=stamp), DISPLACEMENT: d, VELOCITY: v, SHAFT: s, CONTACT: c}
 
 
 def currents_msg(stamp, currents) -> JointState:
@@ -61,12 +62,12 @@ def currents_from_msg(msg: JointState) -> list[float]:
     """The four currents of a /amb/coil_currents message, or ValueError saying what is wrong."""
     eff = list(msg.effort)
     if len(eff) != 4:
-        raise ValueError(f"/amb/coil_currents: expected 4 currents in effort (poles {', '.join(POLE_NAMES)}), "
+        raise ValueError(f"{COIL_CURRENTS}: expected 4 currents in effort (poles {', '.join(POLE_NAMES)}), "
                          f"got {len(eff)}")
     if not all(math.isfinite(c) for c in eff):
-        raise ValueError(f"/amb/coil_currents: currents must be finite, got {eff}")
+        raise ValueError(f"{COIL_CURRENTS}: currents must be finite, got {eff}")
     if msg.name and list(msg.name) != list(POLE_NAMES):
-        raise ValueError(f"/amb/coil_currents: names must be {list(POLE_NAMES)} (or empty), got {list(msg.name)}")
+        raise ValueError(f"{COIL_CURRENTS}: names must be {list(POLE_NAMES)} (or empty), got {list(msg.name)}")
     return eff
 
 

@@ -4,20 +4,16 @@ from __future__ import annotations
 
 import signal
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor  # rclpy 7.1 (Jazzy): the C++ executor, cheaper per callback
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
-
-try:  # rclpy 7.1 (Jazzy) ships the C++ events executor as experimental; it cuts the per-callback cost
-    from rclpy.experimental import EventsExecutor
-except ImportError:  # pragma: no cover
-    EventsExecutor = None
 
 from rotor_sim.model.params import ParameterError, describe_range, field_specs
 from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.twin_node import TwinNode
 
 
 class _StopSignals:
@@ -48,16 +44,14 @@ def usage(prog: str, doc: str, options: Iterable[Option]) -> str:
     return "\n".join(lines)
 
 
-def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], args=None) -> int:
-    """Create the node, spin it until it is finished or shut down, then clean up.
-
-    A node may expose ``finished`` (an rclpy Future: spin until done) and ``on_exit()``
-    (called once, before the node is destroyed, e.g. to finish files).
-    """
+def run_node(node_class: type[TwinNode], prog: str, doc: str, args=None) -> int:
+    """Create the node, spin it until its ``finished`` is done or it is shut down, then call its
+    ``on_exit()`` (once, before the node is destroyed, e.g. to finish files) and clean up.
+    ``--help`` prints ``doc`` and the class's ``OPTIONS``."""
     argv = list(sys.argv if args is None else args)
     own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if "-h" in own or "--help" in own:
-        print(usage(prog, doc, options))
+        print(usage(prog, doc, node_class.OPTIONS))
         return 0
     # SIGINT/SIGTERM are ours, not rclpy's: they end the spin loop below within one slice; one that
     # comes while the node is being built waits until it is up (a node that opened files in its
@@ -65,18 +59,15 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
     stop = _StopSignals()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = factory()
+        node = node_class()
     except ParameterError as exc:
         print(f"{prog}: parameter error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    import os
-
-    use_events = EventsExecutor is not None and os.environ.get("ROTOR_TWIN_EXECUTOR", "events") == "events"
-    executor = EventsExecutor() if use_events else SingleThreadedExecutor()
+    executor = EventsExecutor()
     executor.add_node(node)
     code = 0
-    finished = getattr(node, "finished", None) or Future()
+    finished = node.finished
     try:
         # short slices: a SIGINT/SIGTERM (also one that came during start-up) ends the loop promptly
         while rclpy.ok() and not finished.done() and not stop.pending:
@@ -88,9 +79,7 @@ def run_node(factory: Callable, prog: str, doc: str, options: Iterable[Option], 
             code = 1
             raise
     finally:
-        on_exit = getattr(node, "on_exit", None)
-        if on_exit is not None:
-            on_exit()
+        node.on_exit()
         node.destroy_node()
         rclpy.try_shutdown()
     return code

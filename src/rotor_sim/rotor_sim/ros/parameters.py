@@ -59,7 +59,8 @@ def _declare(node: Node, name: str, default, descriptor, accepted: str) -> None:
 
 @dataclass(frozen=True)
 class Option:
-    """A node option: name, default, unit, description, (lo, hi) or choices."""
+    """A node option: name, default, unit, description, (lo, hi) or choices; ``live``: it may be
+    changed while the node runs (``ros2 param set``), else a change is refused by name."""
 
     name: str
     default: Any
@@ -68,6 +69,7 @@ class Option:
     lo: Any = None
     hi: Any = None
     choices: tuple | None = None
+    live: bool = False
 
     def accepted(self) -> str:
         if self.choices:
@@ -91,7 +93,6 @@ class Option:
         if self.lo is not None and not (self.lo <= value <= self.hi):
             return f"{self.name}: {value!r} is out of range; accepted: {self.accepted()}"
         return None
-
 
     def _check_vector(self, value) -> str | None:
         n = len(self.default)
@@ -125,23 +126,31 @@ def on_set_validator(node: Node, options: Iterable[Option], current: Callable[[]
                      live_twin: frozenset[str], apply: Callable[[TwinParams, dict[str, Any]], str | None]):
     """Install a set-parameters callback that validates and applies changes, or says why not.
 
-    ``live_twin`` names the twin parameters that may change while running; ``apply`` gets the
-    candidate set and the changed options, and returns a reason to refuse or None.
+    ``live_twin`` names the twin parameters that may change while running, the options' ``live``
+    flags the options that may; a change of any other is refused with one message naming it
+    (``NAME: cannot change while running; live: ...``).  ``apply`` gets the candidate set and the
+    changed (live) options, and returns a reason to refuse or None.
     """
     by_name = {o.name: o for o in options}
+    live = ", ".join([*sorted(live_twin), *(o.name for o in by_name.values() if o.live)]) or "none"
+
+    def fixed(name: str) -> SetParametersResult:
+        return _refuse(node, f"{name}: cannot change while running; live: {live}")
 
     def callback(params: list[Parameter]) -> SetParametersResult:
         twin_changes, opt_changes = {}, {}
         for prm in params:
             if prm.name in by_name:
-                reason = by_name[prm.name].check(prm.value)
+                option = by_name[prm.name]
+                reason = option.check(prm.value)
                 if reason:
                     return _refuse(node, reason)
+                if not option.live:
+                    return fixed(prm.name)
                 opt_changes[prm.name] = prm.value
             elif "." in prm.name and prm.name.split(".")[0] in TwinParams().to_dict():
                 if prm.name not in live_twin:
-                    live = ", ".join(sorted(live_twin)) or "none"
-                    return _refuse(node, f"{prm.name}: cannot change while running; live: {live}")
+                    return fixed(prm.name)
                 twin_changes[prm.name] = prm.value
         try:
             candidate = from_flat(twin_changes, base=current()) if twin_changes else current()

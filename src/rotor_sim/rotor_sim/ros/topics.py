@@ -39,9 +39,10 @@ POINCARE = "/monitor/poincare"
 
 _SIM, _CTRL, _MON = "rotor_sim", "rotor_controller", "rotor_monitor"
 
-#: Every topic of the twin, in the order the simulator publishes a sample, then the answer.
+#: Every topic of the twin, in the order the simulator publishes a sample, then the answer.  The
+#: subscribers include the monitor where it only records the topic (its default record_topics).
 TOPICS: dict[str, Topic] = {t.name: t for t in (
-    Topic(CLOCK, "rosgraph_msgs/msg/Clock", (_SIM,), (), True),
+    Topic(CLOCK, "rosgraph_msgs/msg/Clock", (_SIM,), (_MON,), True),
     Topic(DISPLACEMENT, "geometry_msgs/msg/PointStamped", (_SIM,), (_CTRL, _MON), True),
     Topic(VELOCITY, "geometry_msgs/msg/Vector3Stamped", (_SIM,), (_CTRL, _MON), True),
     Topic(SHAFT, "sensor_msgs/msg/JointState", (_SIM,), (_MON,), True),
