@@ -25,7 +25,7 @@ OPTIONS = (
     Option("max_backlog_periods", 200, "1", "real time: a backlog longer than this is dropped (counted as "
            "missed and skipped) instead of caught up at the pace of the loop", 1, 1000000, live=True),
     Option("run_up_s", 0.0, "s", "start at rest and run up to rotor.spin_speed_rad_s in this simulated time "
-           "(0 = start at speed)", 0.0, 1e6, live=True),
+           "(0 = start at speed)", 0.0, 1e6),
     Option("initial_state", [0.0, 0.0, 0.0, 0.0], "m, m, m/s, m/s", "state at t = 0: disk displacement x, y "
            "from the bearing centre and its velocity (start on a chosen orbit: coexisting orbits, jumps)",
            -1.0, 1.0),

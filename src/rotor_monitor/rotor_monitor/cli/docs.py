@@ -105,14 +105,15 @@ def render() -> str:
         live = ", ".join(f"`{n}`" for _, _, n, _, lv in nodes if name in lv)
         out.append(_row(f"`{name}`", _ROS_TYPE[type(defaults[name])], f"`{_value(defaults[name])}`",
                         _cell(m["unit"]), _cell(describe_range(f)), _cell(live), _cell(m["description"])))
-    out += ["", "## Node options"]
+    out += ["", "## Node options", "",
+            "*Live*: yes when the node accepts a change while running; a change of the others is refused."]
     for pkg, exe, name, options, _ in nodes:
         out += ["", f"### `{pkg}/{exe}` (node `{name}`)", "",
-                _row("option", "type", "default", "unit", "accepted", "description"), _row(*["---"] * 6)]
+                _row("option", "type", "default", "unit", "accepted", "live", "description"), _row(*["---"] * 7)]
         for o in options:
             accepted = "true or false" if isinstance(o.default, bool) else o.accepted()
             out.append(_row(f"`{o.name}`", _ROS_TYPE[type(o.default)], f"`{_value(o.default)}`", _cell(o.unit),
-                            _cell(accepted), _cell(o.description)))
+                            _cell(accepted), "yes" if o.live else "", _cell(o.description)))
     return "\n".join(out) + "\n"
 
 
