@@ -1,5 +1,8 @@
 # The two commands of the README: `make run` and `make test`.  Both create .venv on first use
 # and install everything pinned in requirements.txt plus the three packages (editable).
+# `make test` (the README's and CI's test command) is `make lint`, then the whole suite; any
+# finding or any pytest exit code but 0 (5 included: no test collected) fails it.
+# `make test-fast` is the edit loop: no DDS, no slow physics (-m "not ros and not slow").
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -7,7 +10,7 @@ STAMP  := $(VENV)/.installed
 PKGS   := src/rotor_sim src/rotor_controller src/rotor_monitor
 RUN_ARGS ?= --duration 10 --lockstep
 
-.PHONY: run test bench lint presets docs clean
+.PHONY: run test test-fast bench lint presets docs clean
 
 $(STAMP): requirements.txt $(foreach p,$(PKGS),$(p)/setup.py $(p)/package.xml)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,8 +22,11 @@ $(STAMP): requirements.txt $(foreach p,$(PKGS),$(p)/setup.py $(p)/package.xml)
 run: $(STAMP)
 	$(BIN)/rotor-twin run $(RUN_ARGS)
 
-test: $(STAMP)
+test: lint
 	$(BIN)/python -m pytest
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not ros and not slow"
 
 bench: $(STAMP)
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done
@@ -33,7 +39,7 @@ presets: $(STAMP)
 	  $(BIN)/rotor-twin params --preset $$p --ros-params > ros_ws/config/$$p.yaml; done
 
 docs: $(STAMP)
-	$(BIN)/python -m rotor_monitor.cli.docs > docs/PARAMETERS.md
+	$(BIN)/rotor-twin docs > docs/PARAMETERS.md
 
 clean:
 	rm -rf $(VENV) runs build install log .pytest_cache

@@ -39,6 +39,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS
+
 os.environ.setdefault("RERUN_ANALYTICS", "0")
 os.environ.setdefault("TELEMETRY_ENABLED", "false")
 
@@ -80,9 +82,9 @@ def twin_stream(seconds: float):
         cur = traj.currents[k] if k < n else traj.currents[k - 1]
         recv = t_wall0 + k * T
         msgs = [*state_msgs(st, x, y, vx, vy, traj.phase[k], traj.omega[k]).items(),
-                ("/amb/coil_currents", currents_msg(st, cur))]
+                (COIL_CURRENTS, currents_msg(st, cur))]
         if k % 1000 == 0:
-            msgs.append(("/diagnostics", diagnostic(st, "rotor_sim: simulator", "rotor_sim", "OK", "running",
+            msgs.append((DIAGNOSTICS, diagnostic(st, "rotor_sim: simulator", "rotor_sim", "OK", "running",
                                                     {"sim_time_s": k * 1e-3, "rho": 0.5, "ticks": k})))
         for i, (topic, m) in enumerate(msgs):
             frames.append((topic, serialize_message(m), recv + i * 1000))
@@ -203,16 +205,18 @@ def floor_node(domain: int, seconds: float) -> int:
 
 def bench_dds(frames, tmp: Path, p, seconds: float = 10.0) -> dict:
     sys.path.insert(0, str(ROOT / "tests"))
+    from rotor_monitor.launch.params_file import NODES, write_params_file
+    from rotor_monitor.launch.supervisor import NodeProcess, Supervisor, node_argv
     from rotor_monitor.record.bag_writer import BagWriter
     from rotor_monitor.record.topic_recorder import TWIN_TOPICS
-    from support.ros_harness import fresh_domain_id, ros_env, write_params
+    from support.ros_harness import MONITOR, fresh_domain_id, ros_env
 
     n = int(seconds * 1000) * 6
     bag = tmp / "source"
     with BagWriter(bag) as w:  # log times exactly 1 kHz apart: replay at rate 1 is the twin's real rate
         for t, ty in TWIN_TOPICS.items():
             w.add_topic(t, ty)
-        for topic, data, recv in [f for f in frames if f[0] != "/diagnostics"][:n]:
+        for topic, data, recv in [f for f in frames if f[0] != DIAGNOSTICS][:n]:
             w.write(topic, data, recv, recv)
     out = {}
     for name, opts in (("baseline (no recording, rerun off)", {"rerun": "off"}),
@@ -221,12 +225,12 @@ def bench_dds(frames, tmp: Path, p, seconds: float = 10.0) -> dict:
         run = Path(tempfile.mkdtemp(dir=tmp))
         opts = {k: (str(run / "bag") if v == "REC" else v) for k, v in opts.items()}
         opts["summary_file"] = str(run / "monitor.json")
-        params = write_params(run / "params.yaml", p, {"rotor_monitor": opts})
+        params = write_params_file(run / "params.yaml", p, {MONITOR: opts})
         domain = fresh_domain_id()
         env = ros_env(domain)
-        mon = subprocess.Popen([sys.executable, "-m", "rotor_monitor.monitor_node", "--ros-args", "--params-file",
-                                str(params)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
-                               stdin=subprocess.DEVNULL, start_new_session=True)
+        sup = Supervisor(env, grace_s=30.0)  # the monitor as rotor-twin run starts and stops it
+        mon = NodeProcess(MONITOR, node_argv(NODES[MONITOR], [params]), run / "monitor.log")
+        sup.start(mon)
         try:
             time.sleep(3.0)  # start-up (imports) is not what is measured
             c0 = _cpu_s(mon.pid)
@@ -237,13 +241,7 @@ def bench_dds(frames, tmp: Path, p, seconds: float = 10.0) -> dict:
             cpu = _cpu_s(mon.pid) - c0
             time.sleep(1.0)
         finally:
-            if mon.poll() is None:
-                os.killpg(mon.pid, signal.SIGINT)
-            try:
-                mon.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(mon.pid, signal.SIGKILL)
-                mon.wait(timeout=10)
+            sup.stop_all()
         summary = json.loads((run / "monitor.json").read_text()) if (run / "monitor.json").exists() else {}
         rec = summary.get("recording", {})
         out[name] = {"cpu_share": cpu / wall, "replay_wall_s": wall, "replay_ok": res.returncode == 0,

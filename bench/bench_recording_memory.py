@@ -92,14 +92,14 @@ def bag_child(minutes: int, path: str) -> dict:
     import struct
     import tracemalloc
 
-    from rotor_monitor.record.topic_recorder import PERIODIC_TOPICS, TWIN_TOPICS, TopicRecorder, twin_bag_writer
+    from rotor_monitor.record.topic_recorder import PER_SAMPLE_TOPICS, TWIN_TOPICS, TopicRecorder, twin_bag_writer
     from rotor_sim.model.params import TwinParams, to_ros_yaml
 
     tracemalloc.start()
     p = TwinParams()
     writer = twin_bag_writer(path, p, to_ros_yaml(p))
     rec = TopicRecorder(writer, 1_000_000)
-    topics = [t for t in TWIN_TOPICS if t in PERIODIC_TOPICS]
+    topics = [t for t in TWIN_TOPICS if t in PER_SAMPLE_TOPICS]
     for t in topics:
         rec.add_topic(t, TWIN_TOPICS[t])
     body = bytes(48)  # the size of a twin message after its stamp; the content does not matter here

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import psutil
+from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, CONTACT, DISPLACEMENT, SHAFT, VELOCITY
 
 NODES = ("rotor_sim", "rotor_controller", "rotor_monitor")
 
@@ -53,11 +54,11 @@ def bag_check(bag: Path) -> dict:
     ks: dict[str, set[int]] = {}
     with AnyReader([bag]) as r:
         for conn, _, raw in r.messages():
-            if conn.topic not in ("/rotor/displacement", "/rotor/velocity", "/rotor/shaft", "/rotor/contact",
-                                  "/clock", "/amb/coil_currents"):
+            if conn.topic not in (DISPLACEMENT, VELOCITY, SHAFT, CONTACT,
+                                  CLOCK, COIL_CURRENTS):
                 continue
             m = r.deserialize(raw, conn.msgtype)
-            st = m.clock if conn.topic == "/clock" else m.header.stamp
+            st = m.clock if conn.topic == CLOCK else m.header.stamp
             ks.setdefault(conn.topic, set()).add(st.sec * 10**9 + st.nanosec)
     out = {}
     for topic, stamps in ks.items():

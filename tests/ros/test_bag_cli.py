@@ -91,14 +91,13 @@ def test_replay_checks_its_arguments(tmp_path, capsys):
 @pytest.mark.ros
 def test_monitor_node_refuses_an_existing_bag(ros):
     from rotor_sim.model.params import TwinParams
-    from support.ros_harness import write_params
+    from support.ros_harness import MONITOR
 
     write_bag(ros.tmp / "bag", 3)
-    params = write_params(ros.tmp / "params.yaml", TwinParams(),
-                          {"rotor_monitor": {"record_dir": str(ros.tmp / "bag")}})
-    ros.procs.node("monitor", "monitor", params)
-    assert ros.procs.wait("monitor", timeout=60) == 2
-    log = ros.procs.log("monitor")
+    params = ros.nodes.params(TwinParams(), {MONITOR: {"record_dir": str(ros.tmp / "bag")}})
+    ros.nodes.start(MONITOR, params)
+    assert ros.nodes.wait(MONITOR, timeout=60) == 2
+    log = ros.nodes.log(MONITOR)
     assert "parameter error: record_dir:" in log and "never overwritten" in log
 
 

@@ -6,9 +6,7 @@ but (much less than) the last second."""
 
 from __future__ import annotations
 
-import os
 import signal
-import sys
 import time
 
 import pytest
@@ -17,19 +15,21 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
-from rotor_monitor.record.bag_recovery import BagReadError, main, read_messages, scan_mcap
+from rotor_monitor.cli.main import main as rotor_twin
+from rotor_monitor.record.bag_recovery import BagReadError, read_messages, scan_mcap
 from rotor_monitor.record.topic_recorder import RECORDED_TOPICS
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import ns_from_stamp
+from rotor_sim.ros.topics import CLOCK, CONTACT, DIAGNOSTICS, DISPLACEMENT, SHAFT, VELOCITY
 from support import rrd_tools
-from support.ros_harness import MODULES, write_params
+from support.ros_harness import CONTROLLER, MONITOR, SIM
 
 pytestmark = pytest.mark.ros
 
 
 def monitor_reached(rec) -> float:
     """Simulated time (s) of the newest sample the monitor says it received (its 1 Hz summary)."""
-    seen = [float(v.value) for a in rec.get("/diagnostics") for st in a.status if st.name == "rotor_monitor: motion"
+    seen = [float(v.value) for a in rec.get(DIAGNOSTICS) for st in a.status if st.name == "rotor_monitor: motion"
             for v in st.values if v.key == "last_sample_s"]
     seen = [t for t in seen if t == t]  # not NaN
     return max(seen, default=0.0)
@@ -39,25 +39,25 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
     p = preset("default")
     T = round(1e9 / p.controller.rate_hz)
     bag = ros.tmp / "bag"
-    params = write_params(ros.tmp / "params.yaml", p, {
-        "rotor_sim": {"lockstep": True, "duration_s": 120.0, "wait_subscribers": 2},  # controller, monitor
-        "rotor_monitor": {"record_dir": str(bag), "rerun": "off", "record_flush_s": 0.5, "summary_period_s": 0.2}})
-    rec = ros.recorder({"/rotor/displacement": PointStamped, "/diagnostics": DiagnosticArray})
-    ros.procs.node("monitor", "monitor", params)
-    niced = ["nice", "-n", "10", sys.executable, "-m"]  # the lockstep loop: the monitor gets the CPU first
-    ros.procs.start("controller", [*niced, MODULES["controller"], "--ros-args", "--params-file", str(params)])
-    assert rec.wait_for(lambda r: r.node.count_subscribers("/rotor/displacement") >= 3
-                        and r.node.count_subscribers("/rotor/contact") >= 1, 30), ros.procs.log("monitor")
-    ros.procs.start("sim", [*niced, MODULES["sim"], "--ros-args", "--params-file", str(params)])
+    params = ros.nodes.params(p, {
+        SIM: {"lockstep": True, "duration_s": 120.0, "wait_subscribers": 2},  # controller, monitor
+        MONITOR: {"record_dir": str(bag), "rerun": "off", "record_flush_s": 0.5, "summary_period_s": 0.2}})
+    rec = ros.recorder({DISPLACEMENT: PointStamped, DIAGNOSTICS: DiagnosticArray})
+    ros.nodes.start(MONITOR, params)
+    niced = ["nice", "-n", "10"]  # the lockstep loop: the monitor gets the CPU first
+    ros.nodes.start(CONTROLLER, params, prefix=niced)
+    assert rec.wait_for(lambda r: r.node.count_subscribers(DISPLACEMENT) >= 3
+                        and r.node.count_subscribers(CONTACT) >= 1, 30), ros.nodes.log(MONITOR)
+    ros.nodes.start(SIM, params, prefix=niced)
     # what the bag must hold: every sample the monitor itself had received more than 1 s before the
     # kill, as its own summary on /diagnostics says (on a loaded machine the monitor may lag behind
     # the simulator; what it never received is not the recorder's loss)
-    assert rec.wait_for(lambda r: monitor_reached(r) * 1e9 // T > 1000, 60), ros.procs.log("monitor")
+    assert rec.wait_for(lambda r: monitor_reached(r) * 1e9 // T > 1000, 60), ros.nodes.log(MONITOR)
     k_safe = int(monitor_reached(rec) * 1e9 // T)
     time.sleep(1.0)
-    ros.procs.kill("monitor", signal.SIGKILL)
-    k_kill = max(ns_from_stamp(m.header.stamp) for m in rec.get("/rotor/displacement")) // T
-    ros.procs.stop_all()
+    ros.nodes.kill(MONITOR, signal.SIGKILL)
+    k_kill = max(ns_from_stamp(m.header.stamp) for m in rec.get(DISPLACEMENT)) // T
+    ros.nodes.stop_all()
 
     # the directory is a bag tools recognise: metadata.yaml from the open, the MCAP file
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
@@ -68,10 +68,10 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
     with pytest.raises(BagReadError) as err:
         next(read_messages(bag))
     assert "truncated" in str(err.value) and f"{rep.messages} messages" in str(err.value)
-    assert "python -m rotor_monitor.record.bag_recovery" in str(err.value)
+    assert f"rotor-twin bag recover {bag}" in str(err.value)
 
     # the documented recovery step
-    assert main([str(bag)]) == 0
+    assert rotor_twin(["bag", "recover", str(bag)]) == 0
     fixed = ros.tmp / "bag_recovered"
     store = get_typestore(Stores.ROS2_JAZZY)
     ks = {}
@@ -79,16 +79,16 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
         assert {c.topic: c.msgtype for c in r.connections} == {t: RECORDED_TOPICS[t] for t in rep.per_topic}
         for c, _, raw in r.messages():
             m = store.deserialize_cdr(raw, c.msgtype)
-            st = m.clock if c.topic == "/clock" else m.header.stamp
+            st = m.clock if c.topic == CLOCK else m.header.stamp
             ks.setdefault(c.topic, []).append((st.sec * 1_000_000_000 + st.nanosec) // T)
     # samples 0..K in order, none missing; a sample may appear twice when the lockstep simulator
     # republished it (its answer overdue by lockstep_resend_s on the loaded machine)
-    disp = ks["/rotor/displacement"]
+    disp = ks[DISPLACEMENT]
     assert all(b in (a, a + 1) for a, b in zip(disp, disp[1:])) and disp[0] == 0, "samples 0..K, none missing"
     disp = sorted(set(disp))
     assert disp[-1] >= k_safe, f"lost more than the last second: kept up to {disp[-1]}, needed {k_safe}"
     assert disp[-1] <= k_kill
-    for topic in ("/clock", "/rotor/velocity", "/rotor/shaft", "/rotor/contact"):
+    for topic in (CLOCK, VELOCITY, SHAFT, CONTACT):
         assert sorted(set(ks[topic]))[: k_safe + 1] == list(range(k_safe + 1)), topic
     assert sum(len(v) for v in ks.values()) == rep.messages
 
@@ -97,21 +97,20 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
 def test_sigterm_and_sigint_finish_the_bag(ros, sig):
     """No simulator needed: the monitor records its own /diagnostics (1 Hz)."""
     bag = ros.tmp / "bag"
-    params = write_params(ros.tmp / "params.yaml", preset("default"), {
-        "rotor_monitor": {"record_dir": str(bag), "rerun": "save", "summary_period_s": 0.2}})
-    ros.procs.node("monitor", "monitor", params)
+    params = ros.nodes.params(preset("default"), {
+        MONITOR: {"record_dir": str(bag), "rerun": "save", "summary_period_s": 0.2}})
+    ros.nodes.start(MONITOR, params)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (bag / "bag_0.mcap").exists():
         time.sleep(0.1)
     time.sleep(2.0)
-    ros.procs.kill("monitor", sig)
-    assert ros.procs.procs["monitor"].returncode == 0, ros.procs.log("monitor")
+    assert ros.nodes.kill(MONITOR, sig) == 0, ros.nodes.log(MONITOR)
     rep = scan_mcap(bag / "bag_0.mcap")
-    assert rep.complete and rep.per_topic.get("/diagnostics", 0) >= 3
+    assert rep.complete and rep.per_topic.get(DIAGNOSTICS, 0) >= 3
     with Reader(bag) as r:
-        assert r.topics["/diagnostics"].msgcount == rep.per_topic["/diagnostics"]
+        assert r.topics[DIAGNOSTICS].msgcount == rep.per_topic[DIAGNOSTICS]
         assert set(r.topics) == set(RECORDED_TOPICS)  # every requested topic is listed, even with no message
-    assert "recording" in ros.procs.log("monitor")
+    assert "recording" in ros.nodes.log(MONITOR)
     assert rrd_tools.verify(ros.tmp / "twin.rrd").returncode == 0  # the .rrd is finished too
 
 
@@ -120,14 +119,13 @@ def test_a_signal_during_start_up_still_finishes_the_bag(ros):
     stream and classifier come after the bag): the signal waits until the node is up, and the
     node exits 0 with the bag finished."""
     bag = ros.tmp / "bag"
-    params = write_params(ros.tmp / "params.yaml", preset("default"), {
-        "rotor_monitor": {"record_dir": str(bag), "rerun": "save"}})
-    ros.procs.node("monitor", "monitor", params)
+    params = ros.nodes.params(preset("default"), {
+        MONITOR: {"record_dir": str(bag), "rerun": "save"}})
+    ros.nodes.start(MONITOR, params)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (bag / "bag_0.mcap").exists():
         time.sleep(0.005)
-    proc = ros.procs.procs["monitor"]
-    os.killpg(proc.pid, signal.SIGINT)
-    assert proc.wait(timeout=60) == 0, ros.procs.log("monitor")  # (start-up takes seconds on a loaded machine)
+    ros.nodes.send_signal(MONITOR, signal.SIGINT)
+    assert ros.nodes.wait(MONITOR, timeout=60) == 0, ros.nodes.log(MONITOR)  # (start-up takes seconds when loaded)
     assert scan_mcap(bag / "bag_0.mcap").complete
     assert rrd_tools.verify(ros.tmp / "twin.rrd").returncode == 0

@@ -37,17 +37,18 @@ from rotor_monitor.record.topic_recorder import RECORDED_TOPICS
 from rotor_sim.model.params import to_ros_yaml
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import POLE_NAMES, ns_from_stamp
+from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, CONTACT, DIAGNOSTICS, DISPLACEMENT, SHAFT, VELOCITY
 from support import rrd_tools
 from support.bag_fixtures import read_with_rosbags
-from support.ros_harness import MODULES, Processes, Recorder, fresh_domain_id, ros_env, write_params
+from support.ros_harness import CONTROLLER, MONITOR, SIM, Nodes, Recorder, fresh_domain_id, ros_env
 
 pytestmark = pytest.mark.ros
 N = 2000
 #: short classification windows, so that the 2 s run gets a dozen verdicts to compare after a replay
 CLASSIFY = {"window_rev": 32.0, "hop_rev": 8.0}
 #: the simulator's periodic topics
-SIM_TOPICS = frozenset({"/rotor/displacement", "/rotor/velocity", "/clock", "/rotor/shaft", "/rotor/contact"})
-CURRENTS = "/amb/coil_currents"
+SIM_TOPICS = frozenset({DISPLACEMENT, VELOCITY, CLOCK, SHAFT, CONTACT})
+CURRENTS = COIL_CURRENTS
 
 
 def stamp_of(msg) -> int:
@@ -56,22 +57,21 @@ def stamp_of(msg) -> int:
 
 def values(topic: str, m) -> tuple:
     """The payload of a sample, from an rclpy message or a rosbags one (same field names)."""
-    if topic == "/clock":
+    if topic == CLOCK:
         return (stamp_of(m),)
-    if topic == "/rotor/displacement":
+    if topic == DISPLACEMENT:
         return (m.point.x, m.point.y, m.point.z, m.header.frame_id)
-    if topic == "/rotor/velocity":
+    if topic == VELOCITY:
         return (m.vector.x, m.vector.y, m.vector.z)
-    if topic == "/rotor/contact":
+    if topic == CONTACT:
         f = m.wrench.force
         return (f.x, f.y, f.z)
     return (tuple(m.name), tuple(m.position), tuple(m.velocity), tuple(m.effort))
 
 
-def start_niced(procs: Processes, name: str, kind: str, params: Path) -> None:
+def start_niced(procs: Nodes, node: str, params: Path) -> None:
     """A loop node at nice 10 (lockstep results do not depend on timing)."""
-    procs.start(name, ["nice", "-n", "10", sys.executable, "-m", MODULES[kind], "--ros-args", "--params-file",
-                       str(params)])
+    procs.start(node, params, prefix=["nice", "-n", "10"])
 
 
 def wait_subscribed(rec: Recorder, counts: dict[str, int], timeout: float = 30.0) -> bool:
@@ -96,34 +96,34 @@ read_bag = read_with_rosbags
 def run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("bag_twin")
     domain = fresh_domain_id()
-    procs = Processes(ros_env(domain), tmp)
+    procs = Nodes(ros_env(domain), tmp)
     rec = None
     try:
         p = preset("default")
-        params = write_params(tmp / "params.yaml", p, {
+        params = procs.params(p, {
             # histories that hold the whole run: lockstep does not wait for the monitor, which may lag
             # behind on a loaded machine (what it does then is the subject of docs/RECORDING.md)
-            "rotor_sim": {"lockstep": True, "duration_s": 20 * N * p.control_period_s, "wait_subscribers": 2,
+            SIM: {"lockstep": True, "duration_s": 20 * N * p.control_period_s, "wait_subscribers": 2,
                           "qos_depth": 4 * N},
-            "rotor_monitor": {"record_dir": str(tmp / "bag"), "rerun": "save", "rerun_file": str(tmp / "twin.rrd"),
+            MONITOR: {"record_dir": str(tmp / "bag"), "rerun": "save", "rerun_file": str(tmp / "twin.rrd"),
                               "summary_file": str(tmp / "monitor.json"), "qos_depth": 4 * N, **CLASSIFY}})
         rec = Recorder(domain, {})  # for its view of the graph only
-        procs.node("monitor", "monitor", params)
-        start_niced(procs, "controller", "controller", params)
+        procs.start(MONITOR, params)
+        start_niced(procs, CONTROLLER, params)
         # the monitor subscribed to everything before the simulator starts (the simulator itself
         # waits for 2 readers of /rotor/displacement and /rotor/velocity: controller and monitor)
-        assert wait_subscribed(rec, {**{t: 1 for t in SIM_TOPICS}, "/rotor/displacement": 2, "/rotor/velocity": 2,
-                                     CURRENTS: 1}), procs.log("monitor")
-        start_niced(procs, "sim", "sim", params)
+        assert wait_subscribed(rec, {**{t: 1 for t in SIM_TOPICS}, DISPLACEMENT: 2, VELOCITY: 2,
+                                     CURRENTS: 1}), procs.log(MONITOR)
+        start_niced(procs, SIM, params)
         # the bag on disk (chunks are closed every record_flush_s) holds 0..N on every topic: stop the loop
         assert rec.wait_for(lambda r: on_disk(tmp / "bag", [*SIM_TOPICS, CURRENTS], N + 1), 120, poll=0.5), \
             scan_mcap(tmp / "bag" / "bag_0.mcap").describe()
-        for name in ("sim", "controller"):
+        for name in (SIM, CONTROLLER):
             procs.kill(name, signal.SIGINT)
         time.sleep(1.0)
-        procs.kill("monitor", signal.SIGINT)  # a clean stop: the bag is finished with its summary
+        code = procs.kill(MONITOR, signal.SIGINT)  # a clean stop: the bag is finished with its summary
         yield SimpleNamespace(tmp=tmp, p=p, bag=tmp / "bag", rrd=tmp / "twin.rrd", procs=procs,
-                              code=procs.procs["monitor"].returncode, log=procs.log("monitor"),
+                              code=code, log=procs.log(MONITOR),
                               summary=json.loads((tmp / "monitor.json").read_text()))
     finally:
         procs.stop_all()
@@ -145,15 +145,15 @@ def test_every_topic_with_its_type_and_every_sample_once(run):
     assert answers == sorted(set(answers)) and answers[-1] >= N
     rec = run.summary["recording"]
     assert counts[CURRENTS] == answers[-1] + 1 - rec["missing"][CURRENTS]
-    assert counts["/diagnostics"] == len(msgs["/diagnostics"]) >= 2
+    assert counts[DIAGNOSTICS] == len(msgs[DIAGNOSTICS]) >= 2
     assert scan_mcap(run.bag / "bag_0.mcap").complete
 
 
 def test_values_are_what_the_nodes_published(run):
     msgs, _, _ = read_bag(run.bag)
     # the orbit is the offline sampled-data reference (as in test_twin_lockstep), samples 0..N
-    disp = [values("/rotor/displacement", m)[:2] for _, m in msgs["/rotor/displacement"][: N + 1]]
-    vel = [values("/rotor/velocity", m)[:2] for _, m in msgs["/rotor/velocity"][: N + 1]]
+    disp = [values(DISPLACEMENT, m)[:2] for _, m in msgs[DISPLACEMENT][: N + 1]]
+    vel = [values(VELOCITY, m)[:2] for _, m in msgs[VELOCITY][: N + 1]]
     got = np.hstack([np.array(disp), np.array(vel)])
     ref_traj = simulate_sampled(run.p, n_periods=N)
     ref = ref_traj.state
@@ -161,8 +161,8 @@ def test_values_are_what_the_nodes_published(run):
     assert np.all(err <= 1e-12), err
     # this preset does not rub (peak r/c0 0.5): every contact force is an exact zero
     assert np.hypot(ref[:, 0], ref[:, 1]).max() < run.p.amb.air_gap_m
-    assert all(values("/rotor/contact", m) == (0.0, 0.0, 0.0) for _, m in msgs["/rotor/contact"][: N + 1])
-    shaft = np.array([(m.position[0], m.velocity[0]) for _, m in msgs["/rotor/shaft"][: N + 1]])
+    assert all(values(CONTACT, m) == (0.0, 0.0, 0.0) for _, m in msgs[CONTACT][: N + 1])
+    shaft = np.array([(m.position[0], m.velocity[0]) for _, m in msgs[SHAFT][: N + 1]])
     assert np.allclose(shaft[:, 0], ref_traj.phase, rtol=1e-12, atol=1e-9)
     assert np.all(shaft[:, 1] == ref_traj.omega)
     # the controller's answers: the PD law of the sample they answer, bit for bit
@@ -174,7 +174,7 @@ def test_values_are_what_the_nodes_published(run):
             assert tuple(m.effort) == tuple(pole_currents(got[k], G)), k
         assert tuple(m.name) == POLE_NAMES
     # receive times are increasing wall-clock times, publish times the header stamps
-    log_times = [t for t, _ in msgs["/rotor/displacement"]]
+    log_times = [t for t, _ in msgs[DISPLACEMENT]]
     assert log_times == sorted(log_times) and log_times[0] > 1.6e18
 
 
@@ -207,16 +207,16 @@ def test_rrd_verifies_with_a_row_per_sample(run):
             "/orbit/stator", "/orbit/path", "/orbit/rotor", "/currents", "/rub/force"} <= entities
     rows = rrd_tools.rows(run.rrd)
     got = {t: e["received"] for t, e in run.summary["recording"]["topics"].items()}  # the run's length
-    assert got["/rotor/displacement"] > N
-    for entity, comp, topic in [("/displacement/x", "Scalars:scalars", "/rotor/displacement"),
-                                ("/displacement/y", "Scalars:scalars", "/rotor/displacement"),
-                                ("/rho/value", "Scalars:scalars", "/rotor/displacement"),
-                                ("/orbit/rotor", "Points2D:positions", "/rotor/displacement"),
-                                ("/rub/force", "Scalars:scalars", "/rotor/contact"),
+    assert got[DISPLACEMENT] > N
+    for entity, comp, topic in [("/displacement/x", "Scalars:scalars", DISPLACEMENT),
+                                ("/displacement/y", "Scalars:scalars", DISPLACEMENT),
+                                ("/rho/value", "Scalars:scalars", DISPLACEMENT),
+                                ("/orbit/rotor", "Points2D:positions", DISPLACEMENT),
+                                ("/rub/force", "Scalars:scalars", CONTACT),
                                 ("/currents", "Scalars:scalars", CURRENTS)]:
         assert rows[(entity, comp)] == got[topic], entity
     assert rows[("/orbit/stator", "LineStrips2D:strips")] == 1
-    assert run.summary["recording"]["rerun_rows"]["/displacement/x"] == got["/rotor/displacement"]
+    assert run.summary["recording"]["rerun_rows"]["/displacement/x"] == got[DISPLACEMENT]
 
 
 def test_to_rerun_gives_the_live_rows(run, tmp_path):
@@ -233,18 +233,17 @@ def test_to_rerun_gives_the_live_rows(run, tmp_path):
 def test_replay_into_a_fresh_monitor_reproduces_the_counts(run, tmp_path):
     domain = fresh_domain_id()
     env = ros_env(domain)
-    procs = Processes(env, tmp_path)
+    procs = Nodes(env, tmp_path)
     try:
-        params = write_params(tmp_path / "params.yaml", run.p, {
-            "rotor_monitor": {"record_dir": str(tmp_path / "replayed"), "rerun": "off", "qos_depth": 4 * N,
+        params = procs.params(run.p, {
+            MONITOR: {"record_dir": str(tmp_path / "replayed"), "rerun": "off", "qos_depth": 4 * N,
                               "summary_file": str(tmp_path / "monitor.json"), **CLASSIFY}})
-        procs.node("monitor", "monitor", params)
+        procs.start(MONITOR, params)
         res = subprocess.run([sys.executable, "-m", "rotor_monitor.cli.main", "replay", str(run.bag), "--rate", "1",
                               "--wait", "60", "--domain-id", str(domain)], env=env, capture_output=True, text=True,
                              timeout=180)
         assert res.returncode == 0, res.stdout + res.stderr
-        procs.kill("monitor", signal.SIGINT)
-        assert procs.procs["monitor"].returncode == 0, procs.log("monitor")
+        assert procs.kill(MONITOR, signal.SIGINT) == 0, procs.log(MONITOR)
     finally:
         procs.stop_all()
     assert procs.all_gone()
@@ -253,7 +252,7 @@ def test_replay_into_a_fresh_monitor_reproduces_the_counts(run, tmp_path):
     assert types == RECORDED_TOPICS
     for topic in [*SIM_TOPICS, CURRENTS]:
         assert replayed[topic] == original[topic], topic
-    assert replayed["/diagnostics"] >= original["/diagnostics"]  # the bag's and the new monitor's own
+    assert replayed[DIAGNOSTICS] >= original[DIAGNOSTICS]  # the bag's and the new monitor's own
     fresh = json.loads((tmp_path / "monitor.json").read_text())
     summary = fresh["recording"]
     assert summary["missing"] == run.summary["recording"]["missing"]  # the same holes (/amb/coil_currents), no more
@@ -261,4 +260,4 @@ def test_replay_into_a_fresh_monitor_reproduces_the_counts(run, tmp_path):
     live, replayed_cls = run.summary["classification"], fresh["classification"]
     assert sum(live["window_counts"].values()) >= 8, live  # not vacuous: a dozen windows in 2 s at 410 rad/s
     assert replayed_cls == live
-    assert f"{original['/rotor/displacement']}" in res.stdout  # the replay's own count per topic
+    assert f"{original[DISPLACEMENT]}" in res.stdout  # the replay's own count per topic

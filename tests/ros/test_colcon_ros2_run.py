@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 from rotor_sim.model.params import load_params
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT
 
 ROOT = Path(__file__).resolve().parents[2]
 VENV_BIN = ROOT / ".venv" / "bin"
@@ -125,41 +126,41 @@ def test_installed_nodes_close_the_loop(install, sourced_env, ros):
     from sensor_msgs.msg import JointState
 
     # the sourced workspace instead of the test's own environment, on the test's isolated domain
-    ros.procs.env = dict(sourced_env, **{k: v for k, v in ros.env.items() if k.startswith(("ROS_", "RCUTILS_"))},
+    ros.nodes.env = dict(sourced_env, **{k: v for k, v in ros.env.items() if k.startswith(("ROS_", "RCUTILS_"))},
                          PYTHONUNBUFFERED="1", PYTHONVERBOSE="1")  # verbose: the import trace, checked below
-    assert ros.procs.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
-    rec = ros.recorder({"/rotor/displacement": PointStamped, "/amb/coil_currents": JointState,
-                        "/diagnostics": DiagnosticArray})
+    assert ros.nodes.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    rec = ros.recorder({DISPLACEMENT: PointStamped, COIL_CURRENTS: JointState,
+                        DIAGNOSTICS: DiagnosticArray})
     for pkg, exe in NODES.items():
-        ros.procs.start(pkg, [str(install / pkg / "lib" / pkg / exe), "--ros-args", "--params-file", str(PARAMS)])
-    procs = ros.procs.procs
+        ros.nodes.start_argv(pkg, [str(install / pkg / "lib" / pkg / exe), "--ros-args", "--params-file", str(PARAMS)])
+    procs = {pkg: ros.nodes[pkg] for pkg in NODES}
 
     def tails():
-        return "\n".join(f"--- {pkg} (exit {p.poll()}):\n" + "\n".join(
-            ln for ln in ros.procs.log(pkg).splitlines() if not ln.startswith(("#", "import ")))[-3000:]
+        return "\n".join(f"--- {pkg} (exit {p.returncode}):\n" + "\n".join(
+            ln for ln in p.read_log().splitlines() if not ln.startswith(("#", "import ")))[-3000:]
             for pkg, p in procs.items())
 
     def closed(r):
-        status = [s for m in r.get("/diagnostics") for s in m.status]
+        status = [s for m in r.get(DIAGNOSTICS) for s in m.status]
         # the monitor past STALE: it is receiving the displacement too
         monitor_sees = any(s.hardware_id == "rotor_monitor" and s.level != s.STALE for s in status)
-        return (len(r.get("/rotor/displacement")) >= 50 and len(r.get("/amb/coil_currents")) >= 50
+        return (len(r.get(DISPLACEMENT)) >= 50 and len(r.get(COIL_CURRENTS)) >= 50
                 and monitor_sees and {s.hardware_id for s in status} >= set(NODES))
 
-    rec.wait_for(lambda r: closed(r) or any(p.poll() is not None for p in procs.values()), timeout=60.0)
+    rec.wait_for(lambda r: closed(r) or any(p.returncode is not None for p in procs.values()), timeout=60.0)
     counts = {t: len(rec.get(t)) for t in rec.msgs}
     assert closed(rec), f"no closed loop within 60 s, received {counts}:\n{tails()}"
-    for topic in ("/rotor/displacement", "/amb/coil_currents"):  # sample k and its answer: stamp k T
+    for topic in (DISPLACEMENT, COIL_CURRENTS):  # sample k and its answer: stamp k T
         stamps = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in rec.get(topic)]
         assert all(ns % PERIOD_NS == 0 for ns in stamps), f"{topic}: not stamped on multiples of T"
-    cur = rec.get("/amb/coil_currents")[-1]
+    cur = rec.get(COIL_CURRENTS)[-1]
     assert len(cur.effort) == 4 and cur.header.frame_id == "amb_stator"
 
-    ros.procs.stop_all()
+    ros.nodes.stop_all()
     for pkg, p in procs.items():
         assert p.returncode == 0, f"{pkg} did not stop cleanly on SIGINT:\n" + tails()
     for pkg, exe in NODES.items():  # every module of the twin came from the install, none from src/
-        loaded = _twin_sources(ros.procs.log(pkg))
+        loaded = _twin_sources(ros.nodes.log(pkg))
         assert any(f.endswith(f"/{pkg}/{exe}.py") for f in loaded), f"{pkg}: no import trace of {exe}.py"
         assert all(Path(f).is_relative_to(install) for f in loaded), [f for f in loaded
                                                                      if not Path(f).is_relative_to(install)]

@@ -27,17 +27,18 @@ from __future__ import annotations
 
 import math
 import signal
-import sys
 
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rotor_controller.offline.closed_loop import simulate_sampled
+from rotor_monitor.launch.supervisor import node_argv
 from rotor_sim.analysis.linear import sampled_spectral_radius
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import ns_from_stamp
-from support.ros_harness import write_params
+from rotor_sim.ros.topics import COIL_CURRENTS, COIL_CURRENTS_RAW, DIAGNOSTICS, DISPLACEMENT, VELOCITY
+from support.ros_harness import CONTROLLER, MONITOR, SIM
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 SIM_DELAY = 1  # controller.delay_periods: the simulator's delay line in lockstep
@@ -56,17 +57,12 @@ def spectral_radius(p, total_delay):
     return max(sampled_spectral_radius(p, axis, total_delay) for axis in (0, 1))
 
 
-def start_loop(ros, params, relay_overrides=()):
+def start_loop(ros, params, relay_overrides=None):
     """Controller (output remapped to the relay's input), relay, monitor, simulator."""
-    py = sys.executable
-    ros.procs.start("controller", [py, "-m", "rotor_controller.controller_node", "--ros-args", "--params-file",
-                                   str(params), "-r", "/amb/coil_currents:=/amb/coil_currents_raw"])
-    argv = [py, "-m", "rotor_controller.fault_relay", "--ros-args", "--params-file", str(params)]
-    for o in relay_overrides:
-        argv += ["-p", o]
-    ros.procs.start("relay", argv)
-    ros.procs.node("monitor", "monitor", params)
-    ros.procs.node("sim", "sim", params)
+    ros.nodes.start(CONTROLLER, params, ros_args=["-r", f"{COIL_CURRENTS}:={COIL_CURRENTS_RAW}"])
+    ros.nodes.start_argv("relay", node_argv("rotor_controller.fault_relay", [params], relay_overrides))
+    ros.nodes.start(MONITOR, params)
+    ros.nodes.start(SIM, params)
 
 
 def growth_fit(rho, lo, hi, block=BLOCK):
@@ -80,7 +76,7 @@ def growth_fit(rho, lo, hi, block=BLOCK):
 
 
 def growth_flags(rec):
-    return [(ns_from_stamp(a.header.stamp), s) for a in rec.get("/diagnostics") for s in a.status
+    return [(ns_from_stamp(a.header.stamp), s) for a in rec.get(DIAGNOSTICS) for s in a.status
             if s.name == "rotor_monitor: growth" and s.level == DiagnosticStatus.WARN]
 
 
@@ -99,28 +95,28 @@ def test_delay_stability_matches_the_library(ros, relay_delay, stable):
     n = 1000  # periods of the stable run
     T_ns = int(round(1e9 / p.controller.rate_hz))
     c0 = p.amb.air_gap_m
-    params = write_params(ros.tmp / "params.yaml", p, {
+    params = ros.nodes.params(p, {
         # 3 subscribers: the controller, the monitor and this test's recorder (so it misses no sample).
         # No duration: the test stops the loop once its recorder has what it needs (a simulator that
         # exits at a duration takes the samples a lagging reader has not acknowledged with it).
-        "rotor_sim": {"lockstep": True, "wait_subscribers": 3},
-        "rotor_monitor": {"rerun": "off", "classify": False}})
-    rec = ros.recorder({"/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped,
-                        "/diagnostics": DiagnosticArray})
-    start_loop(ros, params, [f"delay_periods:={relay_delay}"])
+        SIM: {"lockstep": True, "wait_subscribers": 3},
+        MONITOR: {"rerun": "off", "classify": False}})
+    rec = ros.recorder({DISPLACEMENT: PointStamped, VELOCITY: Vector3Stamped,
+                        DIAGNOSTICS: DiagnosticArray})
+    start_loop(ros, params, {"delay_periods": relay_delay})
 
     def far_enough(r):
-        last = r.get("/rotor/displacement")[-1:]
+        last = r.get(DISPLACEMENT)[-1:]
         return bool(last) and (ns_from_stamp(last[0].header.stamp) // T_ns >= n
                                or math.hypot(last[0].point.x, last[0].point.y) / c0 >= 1.2)
 
-    assert rec.wait_for(far_enough, 90, poll=0.2), ros.procs.log("sim") + ros.procs.log("relay")
+    assert rec.wait_for(far_enough, 90, poll=0.2), ros.nodes.log(SIM) + ros.nodes.log("relay")
     if not stable:  # the monitor lags the loop a little; its flag is stamped with the sample's time
         rec.wait_for(lambda r: growth_flags(r), 10)
-    ros.procs.kill("sim", signal.SIGINT)
-    assert rec.drained("/rotor/displacement")
+    ros.nodes.kill(SIM, signal.SIGINT)
+    assert rec.drained(DISPLACEMENT)
     disp = {}
-    for m in rec.get("/rotor/displacement"):
+    for m in rec.get(DISPLACEMENT):
         disp.setdefault(ns_from_stamp(m.header.stamp) // T_ns, (m.point.x, m.point.y))
     # The recorder may lose a few samples when the loaded machine lets it fall behind the simulator's
     # 1000-deep history (reliable keep-last); 98 % of them are required, the missing ones are left
@@ -150,7 +146,7 @@ def test_delay_stability_matches_the_library(ros, relay_delay, stable):
     rho_all = np.where(have, rho, np.hypot(*ref.T) / c0)
     hit = int(np.argmax(rho_all >= 1.0))
     assert rho_all[hit] >= 1.0, "the unstable loop never reached the stator"
-    assert flags, "the monitor did not flag the growth:\n" + ros.procs.log("monitor")
+    assert flags, "the monitor did not flag the growth:\n" + ros.nodes.log(MONITOR)
     t_flag, status = flags[0]
     k_flag = t_flag // T_ns
     print(f"flagged at k = {k_flag} (r/c0 = {rho_all[k_flag]:.4f}), stator at k = {hit}: {status.message}")
@@ -173,15 +169,15 @@ def test_ten_percent_drops_in_real_time_leave_the_loop_stable(ros):
     without drops (seen without the relay too).  The drop fraction must be 0.1 within 4 binomial
     standard deviations of the number of answers counted."""
     p = preset("pd").replace(rotor={"spin_speed_rad_s": 150.0})
-    params = write_params(ros.tmp / "params.yaml", p, {
-        "rotor_sim": {"wait_subscribers": 2, "real_time_factor": RTF},
-        "rotor_monitor": {"rerun": "off", "classify": False}})
-    rec = ros.recorder({"/rotor/displacement": PointStamped, "/diagnostics": DiagnosticArray})
-    start_loop(ros, params, ["drop_rate:=0.1", "seed:=2"])
-    assert rec.wait_for(lambda r: len(r.get("/rotor/displacement")) > 2500, 40), ros.procs.log("sim")
+    params = ros.nodes.params(p, {
+        SIM: {"wait_subscribers": 2, "real_time_factor": RTF},
+        MONITOR: {"rerun": "off", "classify": False}})
+    rec = ros.recorder({DISPLACEMENT: PointStamped, DIAGNOSTICS: DiagnosticArray})
+    start_loop(ros, params, {"drop_rate": 0.1, "seed": 2})
+    assert rec.wait_for(lambda r: len(r.get(DISPLACEMENT)) > 2500, 40), ros.nodes.log(SIM)
 
     def last_values(r, hw):
-        st = [s for a in r.get("/diagnostics") for s in a.status if s.hardware_id == hw]
+        st = [s for a in r.get(DIAGNOSTICS) for s in a.status if s.hardware_id == hw]
         return {kv.key: kv.value for kv in st[-1].values} if st else {}
 
     assert rec.wait_for(lambda r: int(last_values(r, "fault_relay").get("received", 0)) > 1500, 5), \
@@ -192,7 +188,7 @@ def test_ten_percent_drops_in_real_time_leave_the_loop_stable(ros):
     sd = math.sqrt(0.1 * 0.9 / received)
     assert abs(dropped / received - 0.1) < 4 * sd, c
     assert int(c["max_consecutive_drops"]) < 5, c  # never a watchdog window (5 periods) of answers in a row
-    watchdog = [s.message for a in rec.get("/diagnostics") for s in a.status
+    watchdog = [s.message for a in rec.get(DIAGNOSTICS) for s in a.status
                 if s.hardware_id == "rotor_sim" and s.level == DiagnosticStatus.ERROR]
     sim = last_values(rec, "rotor_sim")
     window_s = 5 * p.control_period_s / RTF  # watchdog_periods (5) in wall time
@@ -201,7 +197,7 @@ def test_ten_percent_drops_in_real_time_leave_the_loop_stable(ros):
                     f"than the watchdog's {window_s * 1e3:.0f} ms ({sim})")
     assert not watchdog, (watchdog, sim)
     c0 = p.amb.air_gap_m
-    rho = [math.hypot(m.point.x, m.point.y) / c0 for m in rec.get("/rotor/displacement")]
+    rho = [math.hypot(m.point.x, m.point.y) / c0 for m in rec.get(DISPLACEMENT)]
     # the pd orbit at 150 rad/s: r/c0 = 0.15 (lockstep); the bound allows real-time jitter (see the watchdog test)
     assert max(rho[-1500:]) < 0.3, max(rho[-1500:])
-    assert all(pr.poll() is None for pr in ros.procs.procs.values()), "a node died"
+    assert all(n.returncode is None for n in ros.nodes), "a node died:" + ros.nodes.logs()

@@ -37,27 +37,30 @@ from rotor_controller.offline.closed_loop import simulate_sampled
 from rotor_monitor.record.bag_recovery import scan_mcap
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import ns_from_stamp
+from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, CONTACT, DISPLACEMENT, SHAFT, VELOCITY
 from support import netns
 from support.bag_fixtures import read_with_rosbags
-from support.ros_harness import MODULES, Processes, fresh_domain_id, ros_env, write_params
+from support.ros_harness import CONTROLLER, MONITOR, SIM, Nodes, fresh_domain_id, ros_env
 
 pytestmark = pytest.mark.ros
 N = 2000
 HOSTS = ["sim", "controller", "monitor"]
-DISP, CURRENTS = "/rotor/displacement", "/amb/coil_currents"
-SIM_TOPICS = ["/clock", DISP, "/rotor/velocity", "/rotor/shaft", "/rotor/contact"]
+NODE_OF = {"sim": SIM, "controller": CONTROLLER, "monitor": MONITOR}  # host -> the node it runs
+DISP, CURRENTS = DISPLACEMENT, COIL_CURRENTS
+SIM_TOPICS = [CLOCK, DISP, VELOCITY, SHAFT, CONTACT]
 
 #: run in the simulator's namespace: exit 0 once its graph shows the controller and the monitor
 #: subscribed to every topic the simulator publishes, and the controller publishing its answers
 GRAPH_PROBE = """
 import sys, time, rclpy
+from rotor_sim.ros.topics import COIL_CURRENTS
 need = {t: int(n) for t, n in (a.split('=') for a in sys.argv[1:])}
 rclpy.init()
 node = rclpy.create_node('netns_graph_probe')
 deadline = time.monotonic() + 40
 while time.monotonic() < deadline:
-    subs = {t: node.count_subscribers(t) for t in need if t != '/amb/coil_currents'}
-    subs['/amb/coil_currents'] = node.count_publishers('/amb/coil_currents')
+    subs = {t: node.count_subscribers(t) for t in need if t != COIL_CURRENTS}
+    subs[COIL_CURRENTS] = node.count_publishers(COIL_CURRENTS)
     if all(subs[t] >= n for t, n in need.items()):
         sys.exit(0)
     rclpy.spin_once(node, timeout_sec=0.1)
@@ -112,12 +115,11 @@ def lan_env(domain: int, discovery: str, lan: netns.Lan) -> dict[str, str]:
     return env
 
 
-def node_on(procs: Processes, lan: netns.Lan, host: str, params: Path) -> None:
+def node_on(procs: Nodes, lan: netns.Lan, host: str, params: Path) -> None:
     """The node in its host's namespace; the loop's two nodes at nice 10, so that the monitor, which
     the lockstep loop does not wait for, gets the CPU first (as in test_bag_twin)."""
     nice = [] if host == "monitor" else ["nice", "-n", "10"]
-    procs.start(host, lan.exec_argv(host, [*nice, sys.executable, "-m", MODULES[host],
-                                           "--ros-args", "--params-file", str(params)]))
+    procs.start(NODE_OF[host], params, name=host, prefix=lan.exec_argv(host, nice))
 
 
 @functools.cache
@@ -164,31 +166,31 @@ def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
     p = preset("pd")
     T = round(1e9 / p.controller.rate_hz)
     bag = tmp_path / "bag"
-    params = write_params(tmp_path / "params.yaml", p, {
+    procs = Nodes(lan_env(fresh_domain_id(), discovery, lan), tmp_path)
+    params = procs.params(p, {
         # the simulator runs on past N and is stopped once the bag holds 0..N (test_bag_twin: a
         # writer that exits first never repairs a sample lost on the way); histories hold the run
-        "rotor_sim": {"lockstep": True, "duration_s": 20 * N * p.control_period_s, "wait_subscribers": 2,
+        SIM: {"lockstep": True, "duration_s": 20 * N * p.control_period_s, "wait_subscribers": 2,
                       "qos_depth": 4 * N, "stats_file": str(tmp_path / "sim.json")},
-        "rotor_monitor": {"record_dir": str(bag), "record_compression": "none", "rerun": "off", "classify": False,
+        MONITOR: {"record_dir": str(bag), "record_compression": "none", "rerun": "off", "classify": False,
                           "qos_depth": 4 * N,
                           "summary_file": str(tmp_path / "monitor.json")}})
     if discovery == "static_peers":
         lan.set_multicast(False)  # the bridge drops all multicast: the listed addresses are the only way
-    procs = Processes(lan_env(fresh_domain_id(), discovery, lan), tmp_path)
     pause = None
     try:
         node_on(procs, lan, "monitor", params)
         node_on(procs, lan, "controller", params)
-        need = {**{t: 1 for t in SIM_TOPICS}, DISP: 2, "/rotor/velocity": 2, CURRENTS: 1}
-        procs.start("probe", lan.exec_argv("sim", [sys.executable, "-c", GRAPH_PROBE,
+        need = {**{t: 1 for t in SIM_TOPICS}, DISP: 2, VELOCITY: 2, CURRENTS: 1}
+        procs.start_argv("probe", lan.exec_argv("sim", [sys.executable, "-c", GRAPH_PROBE,
                                                    *(f"{t}={n}" for t, n in need.items())]))
-        assert procs.wait("probe", timeout=60) == 0, procs.log("probe") + procs.log("monitor")
+        assert procs.wait("probe", timeout=60) == 0, procs.logs("probe", "monitor")
         node_on(procs, lan, "sim", params)
         # three processes, three network stacks, none of them the test's own
         # (``ip netns exec`` enters the namespace, then execs the node: same process id)
         ours = net_ns(os.getpid())
-        assert wait_until(lambda: ours not in {net_ns(procs.procs[h].pid) for h in HOSTS}, 10, poll=0.05)
-        stacks = {h: net_ns(procs.procs[h].pid) for h in HOSTS}
+        assert wait_until(lambda: ours not in {net_ns(procs[h].pid) for h in HOSTS}, 10, poll=0.05)
+        stacks = {h: net_ns(procs[h].pid) for h in HOSTS}
         assert len(set(stacks.values())) == 3, stacks
 
         if discovery == "subnet":
@@ -210,7 +212,7 @@ def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
             procs.kill(name, signal.SIGINT)
         time.sleep(1.0)
         procs.kill("monitor", signal.SIGINT)
-        codes = {h: procs.procs[h].returncode for h in HOSTS}
+        codes = {h: procs[h].returncode for h in HOSTS}
     finally:
         procs.stop_all()
     assert procs.all_gone(), "a node process outlived its test"
@@ -231,7 +233,7 @@ def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
     msgs, types, counts = read_with_rosbags(bag)
     assert types[DISP] == "geometry_msgs/msg/PointStamped" and types[CURRENTS] == "sensor_msgs/msg/JointState"
     for topic in SIM_TOPICS:
-        ks = [ns_from_stamp(m.clock if topic == "/clock" else m.header.stamp) // T for _, m in msgs[topic]]
+        ks = [ns_from_stamp(m.clock if topic == CLOCK else m.header.stamp) // T for _, m in msgs[topic]]
         unique = sorted(set(ks))
         assert unique == list(range(len(unique))) and len(unique) > N, f"{topic}: samples 0..N and on, each"
         assert ks == sorted(ks), f"{topic}: in order"
@@ -249,18 +251,18 @@ def test_loop_closes_across_three_hosts(lan, tmp_path, discovery):
 
     # the orbit is the offline sampled-data reference, bit for bit, and stays off the stator
     first = {}
-    for topic in (DISP, "/rotor/velocity"):
+    for topic in (DISP, VELOCITY):
         for _, m in msgs[topic]:
             k = ns_from_stamp(m.header.stamp) // T
             v = m.point if topic == DISP else m.vector
             first.setdefault((topic, k), (v.x, v.y))
-    got = np.array([first[(DISP, k)] + first[("/rotor/velocity", k)] for k in range(N + 1)])
+    got = np.array([first[(DISP, k)] + first[(VELOCITY, k)] for k in range(N + 1)])
     ref = ref_future.result(timeout=120)
     err = np.abs(got - ref).max(axis=0) / np.abs(ref).max(axis=0)
     assert np.all(err <= 1e-12), err
     rho = np.hypot(got[:, 0], got[:, 1]) / p.amb.air_gap_m
     assert rho.max() < 1.0 and rho.max() > 0.05, rho.max()
-    assert all((m.wrench.force.x, m.wrench.force.y) == (0.0, 0.0) for _, m in msgs["/rotor/contact"])
+    assert all((m.wrench.force.x, m.wrench.force.y) == (0.0, 0.0) for _, m in msgs[CONTACT])
     # the answers that crossed the links are the PD law of the sample they answer
     G = law_vector(p)
     for _, m in msgs[CURRENTS]:
@@ -280,10 +282,11 @@ def test_shared_memory_would_bypass_the_links_udp_does_not(lan, tmp_path):
         for transport in ("SHM", "UDPv4"):
             env = lan_env(fresh_domain_id(), "subnet", lan)
             env["FASTDDS_BUILTIN_TRANSPORTS"] = transport
-            procs = Processes(env, tmp_path)
+            procs = Nodes(env, tmp_path)
             runs[transport] = procs
-            procs.start(f"pub_{transport}", lan.exec_argv("sim", [sys.executable, "-c", PUBSUB, "pub"]))
-            procs.start(f"sub_{transport}", lan.exec_argv("controller", [sys.executable, "-c", PUBSUB, "sub", "8"]))
+            procs.start_argv(f"pub_{transport}", lan.exec_argv("sim", [sys.executable, "-c", PUBSUB, "pub"]))
+            procs.start_argv(f"sub_{transport}",
+                             lan.exec_argv("controller", [sys.executable, "-c", PUBSUB, "sub", "8"]))
         received = {t: procs.wait(f"sub_{t}", timeout=60) == 0 for t, procs in runs.items()}
     finally:
         for procs in runs.values():

@@ -11,8 +11,9 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import POLE_NAMES, currents_msg
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS
 from sensor_msgs.msg import JointState
-from support.ros_harness import write_params
+from support.ros_harness import CONTROLLER, SIM
 
 pytestmark = pytest.mark.ros
 
@@ -34,21 +35,21 @@ def set_param(rec, node: str, name: str, value):
 
 
 def diag_value(rec, hw: str, key: str):
-    vals = [kv.value for a in rec.get("/diagnostics") for s in a.status if s.hardware_id == hw
+    vals = [kv.value for a in rec.get(DIAGNOSTICS) for s in a.status if s.hardware_id == hw
             for kv in s.values if kv.key == key]
     return vals[-1] if vals else None
 
 
 def test_bad_messages_and_parameters_are_refused_and_nodes_stay_up(ros):
     p = preset("pd").replace(rotor={"spin_speed_rad_s": 150.0})
-    params = write_params(ros.tmp / "params.yaml", p, {})
-    rec = ros.recorder({"/diagnostics": DiagnosticArray, "/amb/coil_currents": JointState})
-    ros.procs.node("controller", "controller", params)
-    ros.procs.node("sim", "sim", params)
-    assert rec.wait_for(lambda r: len(r.get("/amb/coil_currents")) > 500, 30), ros.procs.log("sim")
+    params = ros.nodes.params(p, {})
+    rec = ros.recorder({DIAGNOSTICS: DiagnosticArray, COIL_CURRENTS: JointState})
+    ros.nodes.start(CONTROLLER, params)
+    ros.nodes.start(SIM, params)
+    assert rec.wait_for(lambda r: len(r.get(COIL_CURRENTS)) > 500, 30), ros.nodes.log(SIM)
 
     # bad messages on /amb/coil_currents, from a third publisher
-    pub = rec.node.create_publisher(JointState, "/amb/coil_currents", 10)
+    pub = rec.node.create_publisher(JointState, COIL_CURRENTS, 10)
     stamp = rec.node.get_clock().now().to_msg()
     nan = currents_msg(stamp, [math.nan, 1.0, 1.0, 1.0])
     short = JointState(name=list(POLE_NAMES[:3]), effort=[1.0, 1.0, 1.0])
@@ -57,8 +58,8 @@ def test_bad_messages_and_parameters_are_refused_and_nodes_stay_up(ros):
         pub.publish(nan)
         pub.publish(short)
     assert rec.wait_for(lambda r: int(diag_value(r, "rotor_sim", "dropped_messages") or 0) >= 10, 10)
-    assert rec.wait_for(lambda r: "must be finite" in ros.procs.log("sim"), 5), ros.procs.log("sim")
-    assert rec.wait_for(lambda r: "expected 4 currents" in ros.procs.log("sim"), 5), ros.procs.log("sim")
+    assert rec.wait_for(lambda r: "must be finite" in ros.nodes.log(SIM), 5), ros.nodes.log(SIM)
+    assert rec.wait_for(lambda r: "expected 4 currents" in ros.nodes.log(SIM), 5), ros.nodes.log(SIM)
 
     # parameters: out of range, wrong type, destabilising, read-only, unknown choice
     r = set_param(rec, "rotor_sim", "rotor.spin_speed_rad_s", -5.0)
@@ -79,6 +80,6 @@ def test_bad_messages_and_parameters_are_refused_and_nodes_stay_up(ros):
     r = set_param(rec, "rotor_controller", "controller.kd_as_per_m", 4.0)
     assert r.successful, r.reason
 
-    n = len(rec.get("/amb/coil_currents"))
-    assert rec.wait_for(lambda r: len(r.get("/amb/coil_currents")) > n + 500, 20), "loop stopped"
-    assert all(proc.poll() is None for proc in ros.procs.procs.values()), "a node died"
+    n = len(rec.get(COIL_CURRENTS))
+    assert rec.wait_for(lambda r: len(r.get(COIL_CURRENTS)) > n + 500, 20), "loop stopped"
+    assert all(n.returncode is None for n in ros.nodes), "a node died:" + ros.nodes.logs()

@@ -15,7 +15,8 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rotor_controller.offline.closed_loop import simulate_sampled
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import ns_from_stamp
-from support.ros_harness import write_params
+from rotor_sim.ros.topics import DISPLACEMENT, VELOCITY
+from support.ros_harness import CONTROLLER, SIM
 
 pytestmark = pytest.mark.ros
 N = 2000
@@ -39,15 +40,15 @@ def test_lockstep_matches_offline_reference(ros, name, delay, state0):
     sim = {"lockstep": True, "duration_s": N * p.control_period_s, "wait_subscribers": 2}
     if state0 is not None:
         sim["initial_state"] = state0
-    params = write_params(ros.tmp / "params.yaml", p, {"rotor_sim": sim})
-    rec = ros.recorder({"/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped})
-    ros.procs.node("controller", "controller", params)
-    ros.procs.node("sim", "sim", params)
-    assert ros.procs.wait("sim", timeout=120) == 0, ros.procs.log("sim")
-    assert rec.wait_for(lambda r: len(by_stamp(r.get("/rotor/velocity"), lambda m: ())) >= N + 1, 60)
+    params = ros.nodes.params(p, {"rotor_sim": sim})
+    rec = ros.recorder({DISPLACEMENT: PointStamped, VELOCITY: Vector3Stamped})
+    ros.nodes.start(CONTROLLER, params)
+    ros.nodes.start(SIM, params)
+    assert ros.nodes.wait(SIM, timeout=120) == 0, ros.nodes.log(SIM)
+    assert rec.wait_for(lambda r: len(by_stamp(r.get(VELOCITY), lambda m: ())) >= N + 1, 60)
 
-    disp = by_stamp(rec.get("/rotor/displacement"), lambda m: (m.point.x, m.point.y))
-    vel = by_stamp(rec.get("/rotor/velocity"), lambda m: (m.vector.x, m.vector.y))
+    disp = by_stamp(rec.get(DISPLACEMENT), lambda m: (m.point.x, m.point.y))
+    vel = by_stamp(rec.get(VELOCITY), lambda m: (m.vector.x, m.vector.y))
     assert sorted(disp) == [k * T_ns for k in range(N + 1)], "every sample 0..N exactly once per stamp"
     got = np.array([disp[k * T_ns] + vel[k * T_ns] for k in range(N + 1)])
 

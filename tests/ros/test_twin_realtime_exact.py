@@ -20,7 +20,8 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rotor_controller.offline.closed_loop import simulate_sampled
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import ns_from_stamp
-from support.ros_harness import write_params
+from rotor_sim.ros.topics import DISPLACEMENT, VELOCITY
+from support.ros_harness import CONTROLLER, SIM
 
 pytestmark = [pytest.mark.ros, pytest.mark.flaky(reruns=2)]  # real time: see test_twin_realtime.py
 N = 3000
@@ -31,22 +32,22 @@ def test_real_time_run_equals_the_sampled_reference_until_an_answer_is_late(ros)
     p = preset("default")
     T_ns = int(round(1e9 / p.controller.rate_hz))
     stats = ros.tmp / "sim_stats.json"
-    params = write_params(ros.tmp / "params.yaml", p, {
+    params = ros.nodes.params(p, {
         "rotor_sim": {"lockstep": False, "duration_s": N * p.control_period_s, "wait_subscribers": 2,
                       "stats_file": str(stats)}})
     # the simulator starts once two nodes (the controller and this recorder) take both state topics
-    rec = ros.recorder({"/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped})
-    ros.procs.node("controller", "controller", params)
-    ros.procs.node("sim", "sim", params)
-    assert ros.procs.wait("sim", timeout=60) == 0, ros.procs.log("sim")
+    rec = ros.recorder({DISPLACEMENT: PointStamped, VELOCITY: Vector3Stamped})
+    ros.nodes.start(CONTROLLER, params)
+    ros.nodes.start(SIM, params)
+    assert ros.nodes.wait(SIM, timeout=60) == 0, ros.nodes.log(SIM)
     st = json.loads(stats.read_text())
     assert st["ticks"] == N, st  # (a dropped backlog re-anchors the wall clock only: it is no exception)
     first_late = min(st["late_ticks"], default=N)
     assert first_late >= MATCHED_MIN, f"an answer was late at tick {first_late} ({st['late_answers']} late)"
-    assert rec.wait_for(lambda r: len(r.get("/rotor/displacement")) >= first_late + 1, 60)
+    assert rec.wait_for(lambda r: len(r.get(DISPLACEMENT)) >= first_late + 1, 60)
 
     disp = {}
-    for m in rec.get("/rotor/displacement"):
+    for m in rec.get(DISPLACEMENT):
         disp.setdefault(ns_from_stamp(m.header.stamp), (m.point.x, m.point.y))
     got = np.array([disp[k * T_ns] for k in range(first_late + 1)])  # sample k+1 comes from tick k
     ref = simulate_sampled(p, n_periods=N).state[: first_late + 1, :2]

@@ -21,9 +21,10 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rotor_monitor.record.bag_recovery import bag_metadata
 from rotor_sim.model.presets import preset
 from rotor_sim.ros.messages import ns_from_stamp
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, MOTION, VELOCITY
 from sensor_msgs.msg import JointState
 from support.bag_fixtures import read_with_rosbags
-from support.ros_harness import write_params
+from support.ros_harness import CONTROLLER, MONITOR, SIM
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 STALE_AFTER_S = 1.0  # the default: twice lockstep_resend_s, the pause of an unanswered first sample
@@ -36,7 +37,7 @@ REPORT_BOUND_S = STALE_AFTER_S + 1.0
 
 def inputs(rec, hw: str, level: int):
     """(arrival index, status) of the ``<node>: input`` statuses of ``hw`` at ``level``."""
-    return [(i, s) for i, a in enumerate(rec.get("/diagnostics")) for s in a.status
+    return [(i, s) for i, a in enumerate(rec.get(DIAGNOSTICS)) for s in a.status
             if s.hardware_id == hw and s.name == f"{hw}: input" and s.level == level]
 
 
@@ -55,60 +56,66 @@ def runs(msgs):
 def test_stale_reported_and_recovered_after_sim_restart(ros):
     p = preset("pd").replace(rotor={"spin_speed_rad_s": 150.0})
     bag = ros.tmp / "bag"
-    params = write_params(ros.tmp / "params.yaml", p, {
+    params = ros.nodes.params(p, {
         # 3 subscribers: the controller, the monitor and this test's recorder (so it misses no sample)
-        "rotor_sim": {"lockstep": True, "wait_subscribers": 3},
-        "rotor_controller": {"stale_after_s": STALE_AFTER_S},
-        "rotor_monitor": {"stale_after_s": STALE_AFTER_S, "record_dir": str(bag), "rerun": "off",
+        SIM: {"lockstep": True, "wait_subscribers": 3},
+        CONTROLLER: {"stale_after_s": STALE_AFTER_S},
+        MONITOR: {"stale_after_s": STALE_AFTER_S, "record_dir": str(bag), "rerun": "off",
                           "summary_file": str(ros.tmp / "summary.json"),
                           "window_rev": 32.0, "hop_rev": 8.0, "summary_period_s": 0.2}})
-    rec = ros.recorder({"/diagnostics": DiagnosticArray, "/amb/coil_currents": JointState,
-                        "/rotor/displacement": PointStamped, "/rotor/velocity": Vector3Stamped,
-                        "/monitor/motion": DiagnosticArray})
-    ros.procs.node("controller", "controller", params)
-    ros.procs.node("monitor", "monitor", params)
+    # The timed reports on /diagnostics get a recorder of their own (its own DDS participant and
+    # executor thread).  Taken by one recorder with the 1 kHz sample streams, they queued behind
+    # the backlog of those streams on a loaded machine: a stale report the controller stamped
+    # 1.13 s after the kill was taken 2.23 s after it, another 1.8 s after its stamp.
+    diag = ros.recorder({DIAGNOSTICS: DiagnosticArray})
+    rec = ros.recorder({COIL_CURRENTS: JointState, DISPLACEMENT: PointStamped, VELOCITY: Vector3Stamped,
+                        MOTION: DiagnosticArray})
+    ros.nodes.start(CONTROLLER, params)
+    ros.nodes.start(MONITOR, params)
     # started before the simulator, for longer than stale_after_s: waiting, not stale
-    assert rec.wait_for(lambda r: any(s.hardware_id == "rotor_monitor" for a in r.get("/diagnostics")
-                                      for s in a.status), 30), ros.procs.log("monitor")
+    assert diag.wait_for(lambda r: any(s.hardware_id == MONITOR for a in r.get(DIAGNOSTICS)
+                                      for s in a.status), 30), ros.nodes.log(MONITOR)
     time.sleep(1.5 * STALE_AFTER_S)
     # the recorder has discovered the controller's answers before the first sample is answered
-    assert rec.wait_for(lambda r: r.node.count_publishers("/amb/coil_currents") >= 1, 20)
-    ros.procs.node("sim", "sim", params)
-    assert rec.wait_for(lambda r: len(r.get("/amb/coil_currents")) >= N_RUN + 10, 40, poll=0.5), ros.procs.log("sim")
-    for hw in ("rotor_controller", "rotor_monitor"):
-        assert not inputs(rec, hw, DiagnosticStatus.ERROR), f"{hw} reported stale before the simulator ran"
-    assert rec.wait_for(lambda r: len(r.get("/monitor/motion")) >= 2, 20), "the monitor classified nothing"
+    assert rec.wait_for(lambda r: r.node.count_publishers(COIL_CURRENTS) >= 1, 20)
+    ros.nodes.start(SIM, params)
+    assert rec.wait_for(lambda r: len(r.get(COIL_CURRENTS)) >= N_RUN + 10, 40, poll=0.5), ros.nodes.log(SIM)
+    for hw in (CONTROLLER, MONITOR):
+        assert not inputs(diag, hw, DiagnosticStatus.ERROR), f"{hw} reported stale before the simulator ran"
+    assert rec.wait_for(lambda r: len(r.get(MOTION)) >= 2, 20), "the monitor classified nothing"
 
     # -- kill: both report stale input, naming the topic, within the bound ----------------
-    ros.procs.kill("sim")
-    t_kill = time.monotonic()
-    n_diag = len(rec.get("/diagnostics"))
-    delays = {}
-    for hw in ("rotor_controller", "rotor_monitor"):
-        assert rec.wait_for(lambda r, hw=hw: any(i >= n_diag for i, _ in inputs(r, hw, DiagnosticStatus.ERROR)), 10), \
-            f"{hw}: no stale ERROR on /diagnostics:\n" + ros.procs.log(hw.split("_")[1])
-        delays[hw] = time.monotonic() - t_kill
-        status = inputs(rec, hw, DiagnosticStatus.ERROR)[0][1]
-        assert "stale" in status.message and "/rotor/displacement" in status.message, status.message
-    assert max(delays.values()) <= REPORT_BOUND_S, delays
-    assert rec.drained("/amb/coil_currents") and rec.drained("/monitor/motion")
-    motion_run1 = len(rec.get("/monitor/motion"))
+    n_diag = len(diag.get(DIAGNOSTICS))
+    t_kill, t_kill_wall = time.monotonic(), time.time()
+    ros.nodes.kill(SIM)
+    delays, stamped = {}, {}  # s after the kill: received here / stamped by the node (its wall clock)
+    for hw in (CONTROLLER, MONITOR):
+        assert diag.wait_for(lambda r, hw=hw: any(i >= n_diag for i, _ in inputs(r, hw, DiagnosticStatus.ERROR)),
+                             10), f"{hw}: no stale ERROR on {DIAGNOSTICS}:\n" + ros.nodes.log(hw)
+        i, status = inputs(diag, hw, DiagnosticStatus.ERROR)[0]
+        received_at, msg = diag.get_timed(DIAGNOSTICS)[i]
+        delays[hw] = round(received_at - t_kill, 3)
+        stamped[hw] = round(ns_from_stamp(msg.header.stamp) * 1e-9 - t_kill_wall, 3)
+        assert "stale" in status.message and DISPLACEMENT in status.message, status.message
+    assert max(delays.values()) <= REPORT_BOUND_S, f"received {delays} s after the kill, stamped {stamped} s after it"
+    assert rec.drained(COIL_CURRENTS) and rec.drained(MOTION)
+    motion_run1 = len(rec.get(MOTION))
     time.sleep(1.2)  # over a second of silence: each node logs the change once and repeats the status at 1 Hz
-    for node in ("controller", "monitor"):
-        assert ros.procs.log(node).count("stale input") == 1, ros.procs.log(node)
+    for node in (CONTROLLER, MONITOR):
+        assert ros.nodes.log(node).count("stale input") == 1, ros.nodes.log(node)
 
     # -- restart: both recover, the loop runs again from sample 0 --------------------------
-    n_diag = len(rec.get("/diagnostics"))
-    ros.procs.node("sim2", "sim", params)
-    for hw in ("rotor_controller", "rotor_monitor"):
-        assert rec.wait_for(lambda r, hw=hw: any(i >= n_diag for i, _ in inputs(r, hw, DiagnosticStatus.OK)), 40), \
-            f"{hw}: no recovery on /diagnostics"
-        ok = [s for i, s in inputs(rec, hw, DiagnosticStatus.OK) if i >= n_diag][0]
+    n_diag = len(diag.get(DIAGNOSTICS))
+    ros.nodes.start(SIM, params, name="sim2")
+    for hw in (CONTROLLER, MONITOR):
+        assert diag.wait_for(lambda r, hw=hw: any(i >= n_diag for i, _ in inputs(r, hw, DiagnosticStatus.OK)), 40), \
+            f"{hw}: no recovery on {DIAGNOSTICS}"
+        ok = [s for i, s in inputs(diag, hw, DiagnosticStatus.OK) if i >= n_diag][0]
         assert "recovered" in ok.message
     end_ns = (N_RUN - 1) * 1_000_000
-    assert rec.wait_for(lambda r: len(rs := runs(r.get("/amb/coil_currents"))) == 2 and max(rs[1]) >= end_ns,
-                        40, poll=0.5), ros.procs.log("sim2")
-    both = runs(rec.get("/amb/coil_currents"))
+    assert rec.wait_for(lambda r: len(rs := runs(r.get(COIL_CURRENTS))) == 2 and max(rs[1]) >= end_ns,
+                        40, poll=0.5), ros.nodes.log("sim2")
+    both = runs(rec.get(COIL_CURRENTS))
     assert len(both) == 2, f"{len(both)} runs in the answers"
     run1, run2 = both
     assert min(run2) == 0, "the restarted simulator starts at sample 0"
@@ -120,37 +127,37 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     diff = [k for k in common if run1[k] != run2[k]]
     assert not diff, f"{len(diff)} answers of the new run differ from the first run's, first at {diff[0]} ns"
     # the monitor's live classifier works on the new run (stamps smaller than the first run's)
-    first_end = max(ns_from_stamp(m.header.stamp) for m in rec.get("/monitor/motion")[:motion_run1])
+    first_end = max(ns_from_stamp(m.header.stamp) for m in rec.get(MOTION)[:motion_run1])
     assert rec.wait_for(lambda r: any(ns_from_stamp(m.header.stamp) < first_end
-                                      for m in r.get("/monitor/motion")[motion_run1:]), 20), \
+                                      for m in r.get(MOTION)[motion_run1:]), 20), \
         "no classification of the new run"
-    for node, text in (("controller", "pending samples dropped"), ("monitor", "classifier window restarted")):
-        assert text in ros.procs.log(node), ros.procs.log(node)
+    for node, text in ((CONTROLLER, "pending samples dropped"), (MONITOR, "classifier window restarted")):
+        assert text in ros.nodes.log(node), ros.nodes.log(node)
 
     # -- the recording went on through both runs ------------------------------------------
     # stop once the monitor itself (its summary's newest stamp) has the new run up to N_RUN: on a
     # loaded machine it can lag behind this test's recorder by seconds
     def monitor_has_run2(r):
-        seen = [float(v.value) for a in r.get("/diagnostics")[n_diag:] for st in a.status
+        seen = [float(v.value) for a in r.get(DIAGNOSTICS)[n_diag:] for st in a.status
                 if st.name == "rotor_monitor: motion" for v in st.values if v.key == "last_sample_s"]
         return bool(seen) and seen[-1] >= end_ns * 1e-9
 
-    assert rec.wait_for(monitor_has_run2, 60, poll=0.2), "the monitor did not get the new run's samples"
-    ros.procs.kill("sim2", signal.SIGINT)  # the simulator first: it waits for its readers' acks
-    assert rec.drained("/rotor/displacement")
-    ros.procs.stop_all()
+    assert diag.wait_for(monitor_has_run2, 60, poll=0.2), "the monitor did not get the new run's samples"
+    ros.nodes.kill("sim2", signal.SIGINT)  # the simulator first: it waits for its readers' acks
+    assert rec.drained(DISPLACEMENT)
+    ros.nodes.stop_all()
     msgs, _, counts = read_with_rosbags(bag)
-    stamps = [ns_from_stamp(m.header.stamp) for _, m in msgs["/rotor/displacement"]]
+    stamps = [ns_from_stamp(m.header.stamp) for _, m in msgs[DISPLACEMENT]]
     assert stamps.count(0) >= 2, "the bag does not hold the second run's start"
     back = [i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1]]
     # the first run up to where the monitor had got when the simulator was killed (what was still in
     # flight to it died with the simulator's writer: a few hundred samples on a loaded machine)
     assert len(back) == 1 and stamps[back[0] - 1] >= N_RUN // 2 * 1_000_000, back
     assert len(stamps) - back[0] >= N_RUN, "the bag stops short in the second run"
-    log_times = [t for t, _ in msgs["/rotor/displacement"]]
+    log_times = [t for t, _ in msgs[DISPLACEMENT]]
     assert log_times == sorted(log_times)  # log time (receive time) keeps going forward
     # the monitor's counts: two runs, the second run's samples not taken for duplicates of the first's
-    counted = json.loads(bag_metadata(bag)["custom_data"]["rotor_twin.recording"])["topics"]["/rotor/displacement"]
+    counted = json.loads(bag_metadata(bag)["custom_data"]["rotor_twin.recording"])["topics"][DISPLACEMENT]
     assert counted["runs"] == 2 and counted["received"] == len(stamps), counted
     assert counted["unique_samples"] == len(set(stamps[:back[0]])) + len(set(stamps[back[0]:])), counted
     assert counted["unique_samples"] + counted["duplicates"] == len(stamps), counted

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 from mcap_ros2.writer import Writer
+from rotor_sim.ros.topics import DISPLACEMENT, SHAFT, VELOCITY
 
 _SEP = "=" * 80 + "\n"
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
@@ -44,16 +45,16 @@ def write_twin_bag(path: Path, t, x, y, phase=None, omega=None, vx=None, vy=None
         for k in range(len(t)):
             ns = t0_ns + int(round(float(t[k]) * 1e9))
             hdr = _header(ns)
-            w.write_message("/rotor/displacement", s_disp,
+            w.write_message(DISPLACEMENT, s_disp,
                             {"header": hdr, "point": {"x": float(x[k]), "y": float(y[k]), "z": 0.0}},
                             log_time=ns, publish_time=ns)
             if vx is not None:
-                w.write_message("/rotor/velocity", s_vel,
+                w.write_message(VELOCITY, s_vel,
                                 {"header": hdr, "vector": {"x": float(vx[k]), "y": float(vy[k]), "z": 0.0}},
                                 log_time=ns, publish_time=ns)
             if phase is not None:
                 om = [] if omega is None else [float(np.broadcast_to(omega, np.shape(t))[k])]
-                w.write_message("/rotor/shaft", s_joint,
+                w.write_message(SHAFT, s_joint,
                                 {"header": hdr, "name": ["shaft"], "position": [float(phase[k])],
                                  "velocity": om, "effort": []},
                                 log_time=ns, publish_time=ns)

@@ -9,6 +9,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder, twin_bag_writer
 from rotor_sim.model.params import TwinParams, to_ros_yaml
 from rotor_sim.ros.messages import currents_msg, diagnostic, stamp_from_ns, state_msgs
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS
 
 T = 1_000_000  # 1 kHz
 T0 = 1_700_000_000_000_000_000  # a wall-clock receive time
@@ -34,8 +35,8 @@ def sample_msgs(k: int) -> dict:
     """One sample k of every twin topic, as the nodes publish it."""
     st = stamp_from_ns(k * T)
     return {**state_msgs(st, 1e-4 * k, -2e-4 * k, 0.5 * k, 0.25, 0.41 * k, 410.0, float(k % 3), 0.0),
-            "/amb/coil_currents": currents_msg(st, [1.25, 1.5, 1.0, 0.75]),
-            "/diagnostics": diagnostic(st, "rotor_sim: simulator", "rotor_sim", "OK", "running", {"k": k})}
+            COIL_CURRENTS: currents_msg(st, [1.25, 1.5, 1.0, 0.75]),
+            DIAGNOSTICS: diagnostic(st, "rotor_sim: simulator", "rotor_sim", "OK", "running", {"k": k})}
 
 
 def write_bag(path: Path, n: int = 300, **kw) -> TopicRecorder:
@@ -45,7 +46,7 @@ def write_bag(path: Path, n: int = 300, **kw) -> TopicRecorder:
         rec.add_topic(topic, typ)
     for k in range(n):
         for topic, msg in sample_msgs(k).items():
-            if topic != "/diagnostics" or k % 100 == 0:
+            if topic != DIAGNOSTICS or k % 100 == 0:
                 rec.on_message(topic, cdr(msg), T0 + k * 2 * T + 1000)
     rec.close()
     return rec

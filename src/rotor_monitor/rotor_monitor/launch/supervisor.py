@@ -24,6 +24,17 @@ class NodeProcess:
     def returncode(self) -> int | None:
         return None if self.proc is None else self.proc.poll()
 
+    @property
+    def pid(self) -> int | None:
+        return None if self.proc is None else self.proc.pid
+
+    def read_log(self) -> str:
+        """What the node has written so far (stdout and stderr), "" before it wrote anything."""
+        try:
+            return self.log.read_text(errors="replace")
+        except FileNotFoundError:
+            return ""
+
 
 def isolated_env(domain_id: int | None = None) -> dict[str, str]:
     """The environment for the nodes: discovery on localhost unless the user chose otherwise."""
@@ -83,6 +94,37 @@ class Supervisor:
                 return False
             time.sleep(poll_s)
         return False
+
+    def node(self, name: str) -> NodeProcess:
+        """The most recently started node called ``name``."""
+        for n in reversed(self.nodes):
+            if n.name == name:
+                return n
+        raise KeyError(f"no node {name!r} was started (started: {', '.join(n.name for n in self.nodes) or 'none'})")
+
+    def send_signal(self, node: NodeProcess, sig: int = signal.SIGINT) -> None:
+        """Send ``sig`` to the node's process group (the node and what it started), if it still runs.
+        The node then counts as stopped by us: its exit code is not a failure."""
+        if node.returncode is None:
+            node.stopped_by_us = True
+            try:
+                os.killpg(node.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def wait_exit(self, node: NodeProcess, timeout_s: float) -> int:
+        """The node's exit code once it has exited; :class:`subprocess.TimeoutExpired` after ``timeout_s``.
+        Unlike :meth:`wait_for`, the other nodes do not matter."""
+        return node.proc.wait(timeout=timeout_s)
+
+    def kill(self, node: NodeProcess, sig: int = signal.SIGKILL, timeout_s: float = 10.0) -> int:
+        """Send ``sig`` (:meth:`send_signal`) and wait for the node to exit: its exit code."""
+        self.send_signal(node, sig)
+        return self.wait_exit(node, timeout_s)
+
+    def all_gone(self) -> bool:
+        """True when no node process this supervisor started is running."""
+        return all(n.returncode is not None for n in self.nodes if n.proc is not None)
 
     def stop_all(self) -> None:
         """SIGINT every running node, then SIGTERM, then SIGKILL after the grace period."""
