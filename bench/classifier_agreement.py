@@ -178,16 +178,17 @@ def main(argv=None) -> int:
                     help="window length whose disagreements are tabulated (default: the classifier's, %(default)s)")
     ap.add_argument("--record", type=int, default=1024, metavar="REV",
                     help="revolutions classified per point (default %(default)s)")
-    ap.add_argument("--transient", type=int, default=200, metavar="REV",
-                    help="reference: revolutions discarded after each parameter step (default %(default)s)")
-    ap.add_argument("--reference-record", type=int, default=1000, metavar="REV",
-                    help="reference: revolutions recorded per point (default %(default)s; at least 1,000)")
     ap.add_argument("--noise", type=float, default=0.0, metavar="FRACTION",
                     help="measurement noise added to the classified records, of each coordinate's rms (default 0)")
     ap.add_argument("--sweeps", nargs="+", choices=[s.name for s in SWEEPS], default=[s.name for s in SWEEPS],
                     help="which sweeps (default all)")
     ap.add_argument("--quick", action="store_true", help="classify every 4th point only")
     ap.add_argument("--json", type=Path, help="also write every point's labels to this JSON file")
+    ref = ap.add_argument_group("reference labels (long runs, strict period, Lyapunov exponent)")
+    ref.add_argument("--transient", type=int, default=200, metavar="REV",
+                     help="revolutions discarded after each parameter step (default %(default)s)")
+    ref.add_argument("--reference-record", type=int, default=1000, metavar="REV",
+                     help="revolutions recorded per point (default %(default)s; at least 1,000)")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     sweeps = [s for s in SWEEPS if s.name in args.sweeps]

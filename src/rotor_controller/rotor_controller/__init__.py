@@ -9,16 +9,11 @@ from __future__ import annotations
 
 from rotor_sim.lazy_api import lazy_exports
 
-_EXPORTS = {
-    "pd_currents": "rotor_controller.law.pd_law",
-    "pole_currents": "rotor_controller.law.pd_law",
-    "law_vector": "rotor_controller.law.pd_law",
-    "SampledPD": "rotor_controller.law.pd_law",
-    "FilteredDerivative": "rotor_controller.law.derivative_filter",
-    "simulate_sampled": "rotor_controller.offline.closed_loop",
-    "simulate_continuous": "rotor_controller.offline.closed_loop",
-    "batch_poincare": "rotor_controller.offline.closed_loop",
+_API = {  # module: the public names it holds
+    "rotor_controller.law.pd_law": ("pd_currents", "pole_currents", "law_vector", "SampledPD"),
+    "rotor_controller.law.derivative_filter": ("FilteredDerivative",),
+    "rotor_controller.offline.closed_loop": ("simulate_sampled", "simulate_continuous", "batch_poincare"),
 }
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(name for names in _API.values() for name in names)
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _API)

@@ -12,24 +12,19 @@ from __future__ import annotations
 
 from rotor_sim.lazy_api import lazy_exports
 
-_EXPORTS = {
-    "MotionSeries": "rotor_monitor.motion.series",
-    "make_series": "rotor_monitor.motion.series",
-    "load_series": "rotor_monitor.motion.series_files",
-    "classify_series": "rotor_monitor.motion.classifier",
-    "classify_window": "rotor_monitor.motion.classifier",
-    "Verdict": "rotor_monitor.motion.classifier",
-    "WindowResult": "rotor_monitor.motion.classifier",
-    "sweep": "rotor_monitor.sweeps.bifurcation",
-    "BagWriter": "rotor_monitor.record.bag_writer",
-    "read_bag": "rotor_monitor.record.bag_reader",
-    "TopicRecorder": "rotor_monitor.record.topic_recorder",
-    "RerunStream": "rotor_monitor.viz.rerun_stream",
-    "open_stream": "rotor_monitor.viz.rerun_stream",
-    "LiveClassifier": "rotor_monitor.live.live_classifier",
-    "Supervisor": "rotor_monitor.launch.supervisor",
-    "write_params_file": "rotor_monitor.launch.params_file",
+_API = {  # module: the public names it holds
+    "rotor_monitor.motion.series": ("MotionSeries", "make_series"),
+    "rotor_monitor.motion.series_files": ("load_series",),
+    "rotor_monitor.motion.classifier": ("classify_series", "classify_window", "Verdict", "WindowResult"),
+    "rotor_monitor.sweeps.bifurcation": ("sweep",),
+    "rotor_monitor.record.bag_writer": ("BagWriter",),
+    "rotor_monitor.record.bag_reader": ("read_bag",),
+    "rotor_monitor.record.topic_recorder": ("TopicRecorder",),
+    "rotor_monitor.viz.rerun_stream": ("RerunStream", "open_stream"),
+    "rotor_monitor.live.live_classifier": ("LiveClassifier",),
+    "rotor_monitor.launch.supervisor": ("Supervisor",),
+    "rotor_monitor.launch.params_file": ("write_params_file",),
 }
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(name for names in _API.values() for name in names)
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _API)

@@ -11,24 +11,17 @@ from __future__ import annotations
 
 from rotor_sim.lazy_api import lazy_exports
 
-_EXPORTS = {
-    "TwinParams": "rotor_sim.model.params",
-    "ParameterError": "rotor_sim.model.params",
-    "load_params": "rotor_sim.model.params",
-    "to_ros_yaml": "rotor_sim.model.params",
-    "preset": "rotor_sim.model.presets",
-    "PRESETS": "rotor_sim.model.presets",
-    "groups": "rotor_sim.model.groups",
-    "params_from_groups": "rotor_sim.model.groups",
-    "amb_force": "rotor_sim.physics.amb_force",
-    "rub_force": "rotor_sim.physics.rub_force",
-    "stability": "rotor_sim.analysis.linear",
-    "frequencies": "rotor_sim.analysis.linear",
-    "linear_bearing": "rotor_sim.analysis.linear",
-    "SimEngine": "rotor_sim.engine.sim_engine",
-    "Trajectory": "rotor_sim.engine.trajectory",
-    "TOPICS": "rotor_sim.ros.topics",
+_API = {  # module: the public names it holds
+    "rotor_sim.model.params": ("TwinParams", "ParameterError", "load_params", "to_ros_yaml"),
+    "rotor_sim.model.presets": ("preset", "PRESETS"),
+    "rotor_sim.model.groups": ("groups", "params_from_groups"),
+    "rotor_sim.physics.amb_force": ("amb_force",),
+    "rotor_sim.physics.rub_force": ("rub_force",),
+    "rotor_sim.analysis.linear": ("stability", "frequencies", "linear_bearing"),
+    "rotor_sim.engine.sim_engine": ("SimEngine",),
+    "rotor_sim.engine.trajectory": ("Trajectory",),
+    "rotor_sim.ros.topics": ("TOPICS",),
 }
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(name for names in _API.values() for name in names)
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _API)

@@ -6,8 +6,9 @@ import importlib
 from collections.abc import Callable
 
 
-def lazy_exports(package: str, exports: dict[str, str]) -> tuple[Callable, Callable]:
-    """``__getattr__`` and ``__dir__`` for a package whose public ``name`` lives in ``exports[name]``."""
+def lazy_exports(package: str, api: dict[str, tuple[str, ...]]) -> tuple[Callable, Callable]:
+    """``__getattr__`` and ``__dir__`` for a package whose public names are ``api[module]``."""
+    exports = {name: module for module, names in api.items() for name in names}
 
     def __getattr__(name: str):
         if name not in exports:

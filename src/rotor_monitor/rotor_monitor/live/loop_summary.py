@@ -10,13 +10,9 @@ class LoopSummary:
 
     def __init__(self, air_gap_m: float):
         self.c0 = air_gap_m
-        self.total = 0
-        self.rub_samples = 0
+        self.total = self.rub_samples = self.bad = 0  # finite samples, of them touching the stator; non-finite
         self.peak_rho = 0.0
-        self.bad = 0
-        self._win_n = 0
-        self._win_peak = 0.0
-        self._win_rub = False
+        self._win_n, self._win_peak, self._win_rub = 0, 0.0, False  # the current window's
         self.first_t = None  # of the current run
         self.last_t = None
         self.runs = 0
