@@ -1,4 +1,4 @@
-"""The monitor's raw subscriptions (rclpy glue for :mod:`.topic_recorder` and :mod:`.rerun_stream`).
+"""The monitor's raw subscriptions (feeding :mod:`.topic_recorder` and :mod:`.rerun_stream`).
 
 Each tapped topic gets one subscription that takes the serialized message (``raw=True``: no
 decoding for recording); the bytes go to the recorder with the receive time, to the raw

@@ -1,4 +1,4 @@
-"""Delay and drop the controller's answers by sample index (pure: the logic of ``fault_relay``).
+"""Delay and drop the controller's answers by sample index (the logic of ``fault_relay``).
 
 The answer to sample k carries stamp k·T.  :meth:`AnswerDelay.relay` takes it and returns what
 goes on to the simulator: **stamped k**, the currents of the newest answer to a sample

@@ -4,7 +4,7 @@ and turning a command module (``add_args`` / ``run``) into a parser and an exit 
 A command is a module with a docstring (its description: the first line is the one-line help
 of ``rotor-twin --help``), ``add_args(parser)`` and ``run(args) -> int``, optionally ``EPILOG``.
 Bad input raises one of :data:`INPUT_ERRORS`; :func:`invoke` prints it as one line on stderr
-and returns exit code 2.  This module imports no rclpy (``rotor-monitor`` stays pure).
+and returns exit code 2.  This module imports no rclpy (``rotor-monitor`` runs without ROS).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Is the orbit growing exponentially?  A live estimate of the loop's spectral radius (pure; used by
+"""Is the orbit growing exponentially?  A live estimate of the loop's spectral radius (used by
 ``monitor_node``).
 
 An unstable sampled loop grows like ρ^k, with ρ > 1 the spectral radius of the loop per control

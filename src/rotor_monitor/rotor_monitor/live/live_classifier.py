@@ -1,4 +1,4 @@
-"""Sliding-window classification of a live sample stream (pure; used by ``monitor_node``).
+"""Sliding-window classification of a live sample stream (used by ``monitor_node``).
 
 Samples arrive one control period at a time.  The buffer keeps the newest ``window_rev``
 shaft revolutions; every ``hop_rev`` revolutions the window is classified with

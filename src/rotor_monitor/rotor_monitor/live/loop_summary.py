@@ -1,4 +1,4 @@
-"""Running summary of the twin's motion (pure): peak r/c0, rub, sample rate."""
+"""Running summary of the twin's motion: peak r/c0, rub, sample rate."""
 
 from __future__ import annotations
 

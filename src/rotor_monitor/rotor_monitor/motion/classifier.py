@@ -1,4 +1,4 @@
-"""Motion classifier: periodic-n, quasi-periodic, chaotic, transient or unbounded (pure).
+"""Motion classifier: periodic-n, quasi-periodic, chaotic, transient or unbounded.
 
 :func:`classify_window` measures one window of samples (docs/CLASSIFIER.md §2) and judges it
 by the rule of :mod:`.window_rule` (§3) with the return tolerance of :mod:`.tolerance`;

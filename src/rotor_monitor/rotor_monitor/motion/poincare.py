@@ -1,4 +1,4 @@
-"""Poincaré sections of a sampled orbit, and the period found in them (pure, numpy/scipy).
+"""Poincaré sections of a sampled orbit, and the period found in them.
 
 Two sections (MODEL.md §4 asks for the first):
 

@@ -1,4 +1,4 @@
-"""Load an orbit from a file: CSV, NPZ or an MCAP bag (pure).
+"""Load an orbit from a file: CSV, NPZ or an MCAP bag.
 
 * CSV: a header line naming the columns, then one sample per line, SI units.  Required
   ``t, x, y``; optional ``phase`` (rad), ``omega`` (rad/s), ``vx, vy`` (m/s).  Other columns

@@ -1,4 +1,4 @@
-"""Whirl spectrum of an orbit: windowed FFT of z = x + i y, peaks, and their meaning (pure).
+"""Whirl spectrum of an orbit: windowed FFT of z = x + i y, peaks, and their meaning.
 
 The complex signal separates the whirl directions: a forward (co-rotating) whirl at Ω has its
 line at +Ω, a backward whirl at −Ω.  An elliptical orbit has both.

@@ -1,4 +1,4 @@
-"""The return tolerance of a window and the range of periods looked for (pure).
+"""The return tolerance of a window and the range of periods looked for.
 
 A period-n return distance (90th percentile of |P(j+n) − P(j)|, in orbit rms radii) must be
 below the tolerance δ = :data:`NOISE_MARGIN` × :data:`RAYLEIGH_Q90` × e, clipped to

@@ -1,5 +1,5 @@
 """The decision rule of one window (docs/CLASSIFIER.md §3): the evidence a window's class rests
-on, and the class, period, confidence and reason drawn from it (pure).
+on, and the class, period, confidence and reason drawn from it.
 
 The steps, first match wins: unbounded, motionless, transient (a monotonic envelope trend or
 settling into a period), periodic, then chaotic or quasi-periodic.  The reasons of every

@@ -1,4 +1,4 @@
-"""The 0-1 test for chaos (Gottwald & Melbourne), correlation method (pure, numpy).
+"""The 0-1 test for chaos (Gottwald & Melbourne), correlation method.
 
 Which test and why
 ------------------

@@ -1,4 +1,4 @@
-"""Read the twin's orbit from a ROS 2 MCAP bag with mcap_ros2 (pure: no rclpy).
+"""Read the twin's orbit from a ROS 2 MCAP bag with mcap_ros2.
 
 Topics (docs/TOPICS.md):
 

@@ -1,4 +1,4 @@
-"""Reading rosbag2 MCAP bags message by message, and recovering truncated ones (pure).
+"""Reading rosbag2 MCAP bags message by message, and recovering truncated ones.
 
 A recorder that is killed (SIGKILL, power loss) leaves an MCAP file without its summary and
 footer; the last chunk may be cut in half.  Every chunk written before is complete and

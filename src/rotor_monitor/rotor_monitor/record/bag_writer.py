@@ -1,4 +1,4 @@
-"""A rosbag2 (Jazzy) compatible bag writer: ``DIR/NAME/NAME_0.mcap`` plus ``metadata.yaml`` (pure).
+"""A rosbag2 (Jazzy) compatible bag writer: ``DIR/NAME/NAME_0.mcap`` plus ``metadata.yaml``.
 
 The layout is what ``ros2 bag record -s mcap`` (rosbag2, Jazzy) leaves behind:
 

@@ -1,4 +1,4 @@
-"""A few fields read straight from CDR bytes, without decoding the message (pure).
+"""A few fields read straight from CDR bytes, without decoding the message.
 
 Decoding a message into Python objects costs tens of microseconds; the Rerun stream needs two
 numbers of /rotor/contact and four of /amb/coil_currents per sample.  These readers follow the

@@ -1,4 +1,4 @@
-"""ROS 2 message definitions for bag schemas, from the installed interface files (pure).
+"""ROS 2 message definitions for bag schemas, from the installed interface files.
 
 A rosbag2 (Jazzy) MCAP file carries, per message type, a ``ros2msg`` schema: the type's
 ``.msg`` text followed by the text of every type it depends on, each dependency once,

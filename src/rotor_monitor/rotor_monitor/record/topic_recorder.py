@@ -1,4 +1,4 @@
-"""What the monitor does with every serialized message it records (pure: no rclpy).
+"""What the monitor does with every serialized message it records.
 
 :class:`TopicRecorder` writes each message to a :class:`~.bag_writer.BagWriter` with its receive
 time as log time and its header stamp as publish time, counts what arrived per topic and

@@ -1,4 +1,4 @@
-"""Streaming the twin to Rerun (rerun-sdk 0.41), batched (pure: no rclpy).
+"""Streaming the twin to Rerun (rerun-sdk 0.41), batched.
 
 Everything is logged on the timeline ``sim_time`` taken from the message stamps (sample k at
 k·T), so a live run, a replay and an offline conversion of a bag give the same recording:

@@ -1,4 +1,4 @@
-"""The health of a node's input stream, logged and on /diagnostics (rclpy glue around
+"""The health of a node's input stream, logged and on /diagnostics (around
 :mod:`.stale_watch`, shared by ``controller_node`` and ``monitor_node``).
 
 One status, ``<node>: input``: ERROR once when the stream goes stale (repeated by the node's

@@ -1,4 +1,4 @@
-"""Join the parts of one sample that arrive on different topics, by their stamp (pure: no rclpy).
+"""Join the parts of one sample that arrive on different topics, by their stamp.
 
 The simulator publishes sample k on several topics with the same stamp k·T (docs/TOPICS.md).
 The controller needs the displacement and the velocity of a sample to answer it; the monitor's
