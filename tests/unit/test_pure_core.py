@@ -1,19 +1,41 @@
-"""The physics core is pure Python: importing it must not pull in rclpy (so the offline
-library, the tests and the sweeps run without a ROS 2 installation)."""
+"""Everything but the ROS side is pure Python: importing it must not pull in rclpy (so the
+offline library, the tests, the sweeps and ``rotor-monitor`` run without a ROS 2 installation).
+
+The ROS side is what its path says: a ``ros/`` folder, and the node modules at a package's top."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-CORE = [
-    "rotor_sim.model.params", "rotor_sim.model.groups", "rotor_sim.model.presets", "rotor_sim.physics.plant",
-    "rotor_sim.physics.integrators", "rotor_sim.physics.amb_force", "rotor_sim.physics.rub_force",
-    "rotor_sim.analysis.linear", "rotor_sim.analysis.dimensionless_form", "rotor_sim.engine.trajectory",
-    "rotor_controller.law.pd_law", "rotor_controller.offline.closed_loop",
-]
+SRC = Path(__file__).resolve().parents[2] / "src"
+#: the nodes and what only they import, at the top of their packages
+NODE_MODULES = {"sim_node", "sim_options", "controller_node", "fault_relay", "monitor_node", "ros_tap"}
+
+
+def _core() -> list[str]:
+    mods = []
+    for pkg in ("rotor_sim", "rotor_controller", "rotor_monitor"):
+        for f in sorted((SRC / pkg / pkg).rglob("*.py")):
+            parts = f.relative_to(SRC / pkg).with_suffix("").parts
+            if "ros" in parts or parts[-1] in NODE_MODULES:
+                continue
+            mods.append(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
+    return mods
+
+
+CORE = _core()
+
+
+def test_core_is_most_of_the_code():
+    """The walk finds the modules (not vacuous): the physics, the law and the classifier among them."""
+    for name in ("rotor_sim.physics.rub_force", "rotor_controller.law.pd_law", "rotor_monitor.motion.poincare",
+                 "rotor_monitor.record.bag_writer", "rotor_monitor.cli.replay"):
+        assert name in CORE
+    assert len(CORE) > 50
 
 PROBE = """
 import importlib, json, sys
