@@ -6,7 +6,7 @@ is given the total, d + 1.  For the ``pd`` gains it predicts (and the test asser
 loop at a total of 3 periods and an unstable one at 6 and 7.  The twin must then show:
 
 * its trajectory is the library's delayed sampled-data loop (:func:`simulate_sampled` with the
-  total delay) to 1e-12 of the orbit size, as in tests/test_twin_lockstep.py;
+  total delay) to 1e-12 of the orbit size, as in tests/ros/test_twin_lockstep.py;
 * stable: bounded, the transient settles;
 * unstable: the orbit grows, and the growth factor per period measured from the twin's
   displacement is the predicted spectral radius; the monitor flags the growth on /diagnostics

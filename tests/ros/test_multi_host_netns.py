@@ -1,5 +1,5 @@
 """The loop closes across hosts: simulator, controller and monitor each in a network namespace
-of its own, joined by veth links to one bridge (tests/netns.py), with DDS over those links only.
+of its own, joined by veth links to one bridge (tests/support/netns.py), with DDS over those links only.
 
 Each node sees only its loopback and its ``eth0`` on 10.213.0.0/24.  The namespaces still share
 the machine's /dev/shm, and Fast DDS's shared-memory transport does carry a topic between them

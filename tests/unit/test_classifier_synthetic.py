@@ -1,7 +1,7 @@
 """The motion classifier against ground truth (issue 4): synthetic orbits of known class,
 sampled like the twin, and the twin's own output on presets ``pd`` and ``off``.
 
-The synthetic set (tests/synthetic_orbits.py), 142 series of 256 revolutions each at 1 kHz,
+The synthetic set (tests/support/synthetic_orbits.py), 142 series of 256 revolutions each at 1 kHz,
 at a seeded random spin speed between 250 and 700 rad/s (9 to 25 samples per revolution):
 
 * periodic-n, n = 1..12, shaft phase known: 4 variants each (noise-free / 1 % noise, with /

@@ -1,6 +1,6 @@
 """Convergence of the fixed-step integration (MODEL.md §4; figures in docs/NUMERICS.md).
 
-Run ``pytest tests/test_convergence.py -q -s`` to see the measured figures.
+Run ``pytest tests/unit/test_convergence.py -q -s`` to see the measured figures.
 
 1. Without rub the RK4 kernel is 4th order against a DOP853 reference (rtol 1e-12).
 2. With rub (the contact stiffness switches on at ρ = 1, so the right-hand side has a kink, and

@@ -5,7 +5,7 @@ numbers of /rotor/contact and four of /amb/coil_currents per sample.  These read
 CDR rules ROS 2 uses (XCDR1, as Fast DDS writes it): a 4-byte encapsulation header (byte 1 odd:
 little endian), then the fields, each primitive aligned to its size relative to the start of
 the body; strings are a uint32 length (with the terminating NUL) and the bytes; sequences a
-uint32 count and the elements.  ``tests/test_cdr_fields.py`` checks them against rclpy.
+uint32 count and the elements.  ``tests/unit/test_cdr_fields.py`` checks them against rclpy.
 """
 
 from __future__ import annotations
