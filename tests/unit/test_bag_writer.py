@@ -252,16 +252,23 @@ def test_sample_sequence_counts_missing_and_duplicates():
 
 
 def test_sample_sequence_starts_a_new_run_when_the_simulator_restarts():
-    """A restarted simulator sends k = 0, 1, ... again: a new run, not duplicates; the newest
-    sample again (a lockstep resend) stays a duplicate; missing samples are summed over runs."""
+    """A restarted simulator sends k = 0, 1, ... again: a new run, not duplicates, once CONFIRM
+    (8) samples in order confirm it; the newest sample again (a lockstep resend) stays a duplicate;
+    missing samples are summed over runs.  One older sample alone is not a run (a replay)."""
     s = SampleSequence(T)
-    for k in [0, 1, 2, 3, 3, 5]:  # run 1: sample 4 lost, sample 3 resent
+    for k in [0, 1, 2, 3, 3, *range(5, 20)]:  # run 1: sample 4 lost, sample 3 resent
         s.add(k * T)
-    for k in [0, 1, 2, 4]:  # run 2 (its sample 3 lost)
+    for k in [0, 1, 2, 4, 5, 6, 7]:  # run 2 (its sample 3 lost): 7 samples, not confirmed yet
         s.add(k * T)
-    assert (s.runs, s.duplicates, s.missing, s.unique, s.first_k, s.last_k) == (2, 1, 2, 4, 0, 4)
-    assert s.summary()["unique_samples"] == 9
-    s.add(1 * T)  # an older sample again: a third run that lost its sample 0
+    assert (s.runs, s.unique, s.summary()["unindexed"]) == (1, 19, {"pending": 7})
+    s.add(8 * T)  # the 8th in order: the new run, with the held samples
+    assert (s.runs, s.duplicates, s.missing, s.unique, s.first_k, s.last_k) == (2, 1, 2, 8, 0, 8)
+    assert s.summary()["unique_samples"] == 27
+    s.add(1 * T)  # an older sample again, then the run goes on: no third run, the old one set aside
+    s.add(9 * T)
+    assert (s.runs, s.missing, s.unique, s.unindexed) == (2, 2, 9, {"unconfirmed_restart": 1})
+    for k in range(1, 9):  # a third run that lost its sample 0
+        s.add(k * T)
     assert (s.runs, s.missing) == (3, 3)
 
 

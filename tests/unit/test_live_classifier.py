@@ -62,3 +62,16 @@ def test_class_history_counts_every_window_and_keeps_only_the_newest_changes():
     assert s["changes_total"] == 1000 and len(s["changes"]) == 50 and s["changes"][-1]["t_s"] == 999.0
     assert s["window_counts"] == {"periodic-1": 500, "chaotic": 500}
     assert not h.add(SimpleNamespace(t_end=1000.0, cls="periodic", period=1, confidence=0.8))  # the same as the last
+
+
+def test_non_physical_samples_never_enter_the_window():
+    p = preset("pd")
+    c0 = p.amb.air_gap_m
+    lc = LiveClassifier(c0)
+    lc.add(0.0, 0.1 * c0, 0.0, 0.0, 0.0, 0.0)
+    lc.add(1e-3, 1e30, 0.0, 0.0, 0.0, 0.41)  # beyond 20 air gaps
+    lc.add(1e-3, 0.0, 21 * c0, 0.0, 0.0, 0.41)
+    lc.add(1e-3, 0.0, 0.0, float("nan"), 0.0, 0.41)
+    assert len(lc.buf) == 1 and lc.refused == {"beyond_air_gaps": 2, "non_finite": 1}
+    lc.add(1e-3, 0.1 * c0, 0.0, 0.0, 0.0, 0.41)
+    assert len(lc.buf) == 2

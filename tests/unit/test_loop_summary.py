@@ -42,3 +42,16 @@ def test_simulated_time_adds_up_over_a_simulator_restart():
     assert t["sim_time_s"] == pytest.approx(2.5, abs=1e-9)
     s.add(0.5, 1e-5, 0.0)  # the newest sample again (a lockstep resend): no new run was called
     assert s.totals()["simulator_runs"] == 2
+
+
+def test_displacement_beyond_twenty_air_gaps_is_refused_and_counted():
+    """1e30 m (a spoofed or corrupt message) never enters peak r/c0 or the rub fraction."""
+    s = LoopSummary(C0)
+    for k in range(10):
+        s.add(k * 1e-3, 0.5 * C0, 0.0)
+    assert not s.add(0.01, 1e30, 0.0) and not s.add(0.01, 0.0, -20.5 * C0) and not s.add(0.01, math.nan, 0.0)
+    assert s.add(0.01, 19.9 * C0, 0.0)  # the simulator itself stops at 10 air gaps: 20 is never refused
+    t = s.totals()
+    assert t["samples"] == 11 and t["peak_rho"] == pytest.approx(19.9) and t["rub_fraction"] == pytest.approx(1 / 11)
+    assert t["refused_samples"] == {"beyond_air_gaps": 2, "non_finite": 1} and t["non_finite_samples"] == 1
+    assert t["sim_time_s"] == pytest.approx(0.01)

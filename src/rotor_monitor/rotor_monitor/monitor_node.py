@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 from rotor_monitor.live.growth_watch import GrowthWatch
 from rotor_monitor.live.live_classifier import ClassHistory, LiveClassifier
 from rotor_monitor.live.loop_summary import LoopSummary
-from rotor_monitor.record.topic_recorder import RECORDED_TOPICS
+from rotor_monitor.record.topic_recorder import RECORDED_TOPICS, SampleSequence, sample_index
 from rotor_monitor.ros_tap import RERUN_MODES, Outputs
 
 OPTIONS = (
@@ -77,6 +77,7 @@ class MonitorNode(TwinNode):
         super().__init__("rotor_monitor")
         self.summary = LoopSummary(self.params.amb.air_gap_m)
         self.period_ns = period_ns(self.params.controller.rate_hz)
+        self.stamps = SampleSequence(self.period_ns)  # displacement stamps: what is indexed, a new run
         self.growth = GrowthWatch(self.opt["growth_block_periods"], self.opt["growth_window_blocks"],
                                   self.opt["growth_warn_rate"])
         self.last_report = time.monotonic()
@@ -98,24 +99,56 @@ class MonitorNode(TwinNode):
         self.create_timer(0.1, self.input.check)
 
     def on_displacement(self, msg: PointStamped):
-        """Accumulate one sample."""
-        k = ns_from_stamp(msg.header.stamp)
-        self.input.sample(k)
-        self.summary.add(k * 1e-9, msg.point.x, msg.point.y)
-        if self.growth.add(k // self.period_ns, math.hypot(msg.point.x, msg.point.y) / self.params.amb.air_gap_m):
-            self.publish_growth(msg.header.stamp)
+        """One sample.  A refused one (not finite, beyond ``MAX_RHO`` air gaps, or a stamp that cannot
+        be indexed, :class:`SampleSequence`) changes nothing but its count; one that may start a new
+        run (time back to 0) or jump ahead is held until the samples after it confirm it."""
+        if not self.summary.check(msg.point.x, msg.point.y):
+            return
+        newest = self.stamps.last_k
+        v = self.stamps.add(ns_from_stamp(msg.header.stamp), msg)
+        if v.new_run:
+            dropped = self.restart_windows()
+            self.get_logger().info(f"simulated time went back from {newest * self.period_ns * 1e-9:.4f} s to "
+                                   f"{v.released[0][0] * self.period_ns * 1e-9:.4f} s (a new simulator run): "
+                                   f"{dropped}")
+        if v.released:
+            self.input.sample()
+        for k, duplicate, m in v.released:
+            if not duplicate:  # a resend is the same sample again
+                self.take_displacement(k, m)
+
+    def take_displacement(self, k: int, msg: PointStamped):
+        """Sample ``k``, indexed: into the summary, the growth watch, Rerun and the classifier."""
+        x, y = msg.point.x, msg.point.y
+        self.summary.add(k * self.period_ns * 1e-9, x, y)
+        if self.growth.newest_k is None or k >= self.growth.newest_k:  # a hole filled late is not a new run
+            if self.growth.add(k, math.hypot(x, y) / self.params.amb.air_gap_m):
+                self.publish_growth(msg.header.stamp)
         self.outputs.displacement(msg)
-        self.join("displacement", msg.header.stamp, (msg.point.x, msg.point.y))
+        self.join("displacement", msg.header.stamp, (x, y))
+
+    def refused(self, part: str, stamp, values) -> bool:
+        """A velocity or shaft sample whose values are not finite or whose stamp cannot be indexed:
+        counted in the summary (``refused_samples``: ``<part>_<reason>``) and not joined."""
+        reason = None if all(map(math.isfinite, values)) else "non_finite"
+        if reason is None:
+            _, reason = sample_index(ns_from_stamp(stamp), self.period_ns)
+        if reason is not None:
+            self.summary.refuse(f"{part}_{reason}")
+        return reason is not None
 
     def on_velocity(self, msg: Vector3Stamped):
         """Velocity samples: joined with their displacement for the classifier."""
-        self.input.sample()
-        self.join("velocity", msg.header.stamp, (msg.vector.x, msg.vector.y))
+        if not self.refused("velocity", msg.header.stamp, (msg.vector.x, msg.vector.y)):
+            self.input.sample()
+            self.join("velocity", msg.header.stamp, (msg.vector.x, msg.vector.y))
 
     def on_shaft(self, msg: JointState):
         """Shaft phase of a sample, for the stroboscopic section."""
-        self.input.sample()
-        if len(msg.position) == 1:
+        if len(msg.position) != 1:
+            self.summary.refuse("shaft_malformed")
+        elif not self.refused("shaft", msg.header.stamp, (msg.position[0],)):
+            self.input.sample()
             self.join("shaft", msg.header.stamp, (msg.position[0],))
 
     def restart_windows(self) -> str:
@@ -207,8 +240,8 @@ class MonitorNode(TwinNode):
         if self.opt["summary_file"]:
             with open(self.opt["summary_file"], "w") as fh:
                 cls = self.history.summary() if self.opt["classify"] else None
-                json.dump({**self.summary.totals(), "classification": cls, "recording": recording}, fh, indent=2,
-                          default=str)
+                json.dump({**self.summary.totals(), "unindexed_stamps": self.stamps.unindexed_counts(),
+                           "classification": cls, "recording": recording}, fh, indent=2, default=str)
 
 
 def main(args=None):

@@ -14,7 +14,9 @@ QoS its publishers offer.
 from __future__ import annotations
 
 import functools
+import math
 import os
+import struct
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -27,7 +29,7 @@ from rotor_sim.ros.topics import msg_class as message_class  # re-exported: repl
 
 from rotor_monitor.record import cdr_fields
 from rotor_monitor.record.bag_writer import default_qos, qos_dict
-from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder
+from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder, sample_index
 
 
 class Tap:
@@ -128,6 +130,8 @@ class Outputs:
     """The monitor's recording (bag) and Rerun stream, set up from its options."""
 
     def __init__(self, node: Node, opt: dict, params, period_ns: int):
+        self.period_ns = period_ns
+        self.rerun_refused = 0  # raw messages not drawn (unparsable, off the grid, non-finite)
         self.log = node.get_logger()
         if opt.get("nice"):
             renice(opt["nice"])
@@ -168,11 +172,26 @@ class Outputs:
             self.rerun.displacement(st.sec * 1_000_000_000 + st.nanosec, msg.point.x, msg.point.y)
 
     def _currents(self, data: bytes) -> None:
-        self.rerun.currents(cdr_fields.stamp_ns(data), cdr_fields.joint_effort(data))
+        ns, values = self._parsed(data, cdr_fields.joint_effort)
+        if ns is not None and len(values) == 4:
+            self.rerun.currents(ns, values)
 
     def _contact(self, data: bytes) -> None:
-        fx, fy, _ = cdr_fields.wrench_force(data)
-        self.rerun.contact(cdr_fields.stamp_ns(data), fx, fy)
+        ns, values = self._parsed(data, cdr_fields.wrench_force)
+        if ns is not None:
+            self.rerun.contact(ns, values[0], values[1])
+
+    def _parsed(self, data: bytes, read_values) -> tuple[int | None, list]:
+        """The stamp and values of a raw message for Rerun, or (None, []) for one it cannot draw (a
+        short message, a stamp off the control grid, a non-finite value): a callback never raises."""
+        try:
+            ns, values = cdr_fields.stamp_ns(data), list(read_values(data))
+        except (ValueError, IndexError, struct.error):
+            ns, values = None, []
+        if ns is None or sample_index(ns, self.period_ns)[1] or not all(math.isfinite(v) for v in values):
+            self.rerun_refused += 1
+            return None, []
+        return ns, values
 
     def close(self) -> dict:
         """Finish the bag and the .rrd; the recording summary (counts, drops)."""
@@ -188,6 +207,7 @@ class Outputs:
         if self.rerun is not None:
             self.rerun.close()
             out["rerun_rows"] = dict(self.rerun.rows)
+            out["rerun_refused"] = self.rerun_refused
         return out
 
 

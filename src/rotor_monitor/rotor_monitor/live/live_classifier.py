@@ -4,7 +4,9 @@ Samples arrive one control period at a time.  The buffer keeps the newest ``wind
 shaft revolutions; every ``hop_rev`` revolutions the window is classified with
 :func:`classifier.classify_window`, exactly as ``rotor-monitor classify`` does offline, and
 the new Poincaré points (one per revolution, at the section phase) are handed out once each.
-The node joins the parts of a sample by stamp first (:mod:`rotor_sim.ros.stamp_join`).
+The node joins the parts of a sample by stamp first (:mod:`rotor_sim.ros.stamp_join`).  A sample
+with a value that is not finite, or a displacement beyond ``MAX_RHO`` air gaps (not physical: see
+:mod:`.loop_summary`), is refused and counted by reason (``refused``): it never enters a window.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from collections import deque
 
 import numpy as np
 
+from rotor_monitor.live.loop_summary import MAX_RHO
 from rotor_monitor.motion import poincare
 from rotor_monitor.motion.classifier import HOP_REV, WINDOW_REV, WindowResult, classify_window
 from rotor_monitor.motion.series import SeriesError, make_series
@@ -32,10 +35,18 @@ class LiveClassifier:
         self._next_phase = None  # shaft phase at which the next window is due
         self._last_point_t = -math.inf
         self.last: WindowResult | None = None
+        self.refused: dict[str, int] = {}
+
+    def _refuse(self, reason: str) -> None:
+        self.refused[reason] = self.refused.get(reason, 0) + 1
 
     def add(self, t: float, x: float, y: float, vx: float, vy: float, phase: float) -> None:
         """One sample: time (s), displacement (m), velocity (m/s), unwrapped shaft phase (rad)."""
         if not all(map(math.isfinite, (t, x, y, vx, vy, phase))):
+            self._refuse("non_finite")
+            return
+        if math.hypot(x, y) > MAX_RHO * self.air_gap_m:
+            self._refuse("beyond_air_gaps")
             return
         if self.buf and t <= self.buf[-1][0]:
             return  # duplicates (resent samples) and out-of-order samples are ignored

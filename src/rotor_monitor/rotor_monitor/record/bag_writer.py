@@ -5,7 +5,8 @@ The layout is what ``ros2 bag record -s mcap`` (rosbag2, Jazzy) leaves behind:
 * ``NAME_0.mcap``: profile ``ros2``; one ``ros2msg`` schema per message type holding the full
   definition text (:mod:`.msg_defs`); one ``cdr`` channel per topic whose metadata carries
   ``offered_qos_profiles`` (YAML text) and ``topic_type_hash``; messages with the receive time
-  as log time and the header stamp as publish time, in compressed chunks (zstd or lz4); a
+  as log time and the header stamp as publish time (the log time when the stamp is before 1970,
+  which MCAP's unsigned times cannot hold), in compressed chunks (zstd or lz4); a
   metadata record ``rosbag2`` (``serialized_metadata``) written at close, plus any metadata
   records of the caller (the twin stores its parameter set as ``rotor_twin_params``).
 * ``metadata.yaml``: ``rosbag2_bagfile_information`` version 9, written when the bag is
@@ -37,6 +38,7 @@ ROS_DISTRO = "jazzy"
 LIBRARY = "rotor_twin bag_writer (mcap-python)"
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
+U64 = 1 << 64  # MCAP's log and publish times are uint64 ns
 
 
 class BagExistsError(FileExistsError):
@@ -170,6 +172,7 @@ class BagWriter:
         self.topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self.message_count = 0
+        self.replaced: dict[str, int] = {}  # per topic: publish times out of MCAP's range, replaced by the log time
         self.first_ns: int | None = None
         self.last_ns: int | None = None
         self.opened_ns = time.time_ns()
@@ -235,11 +238,21 @@ class BagWriter:
         return name
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
-        """Append one serialized (CDR) message; times in nanoseconds (receive time, header stamp)."""
+        """Append one serialized (CDR) message; times in nanoseconds (receive time, header stamp).
+
+        MCAP times are unsigned 64-bit: a publish time outside [0, 2^64) (a header stamp before
+        1970, e.g. ``sec = -1``) is replaced by the log time and counted in ``replaced`` per topic;
+        the message is written all the same.  The log time is the recorder's own receive time,
+        not the message's: one outside that range is the caller's error (ValueError)."""
         t = self.topics[topic]
         log_time_ns = int(log_time_ns)
-        self._mcap.add_message(t.channel_id, log_time_ns, data,
-                               log_time_ns if publish_time_ns is None else int(publish_time_ns))
+        if not 0 <= log_time_ns < U64:
+            raise ValueError(f"log_time_ns: {log_time_ns}; accepted: 0 <= t < 2^64 ns (the receive time)")
+        publish = log_time_ns if publish_time_ns is None else int(publish_time_ns)
+        if not 0 <= publish < U64:
+            publish = log_time_ns
+            self.replaced[topic] = self.replaced.get(topic, 0) + 1
+        self._mcap.add_message(t.channel_id, log_time_ns, data, publish)
         t.count += 1
         self.message_count += 1
         if self.first_ns is None or log_time_ns < self.first_ns:
@@ -299,4 +312,5 @@ class BagWriter:
 
     def summary(self) -> dict:
         return {"path": str(self.path), "messages": self.message_count, "chunks": self.chunks_flushed,
-                "topics": {t.name: t.count for t in self.topics.values()}}
+                "topics": {t.name: t.count for t in self.topics.values()},
+                "publish_time_replaced": dict(self.replaced)}

@@ -4,7 +4,9 @@
 time as log time and its header stamp as publish time, counts what arrived per topic and
 finds drops: the simulator stamps sample k with k·T on every state topic, so a k that never
 arrived on a topic is a message lost (or, on /amb/coil_currents, a sample the controller did
-not answer); a k that arrived twice is a lockstep resend.
+not answer); the newest k arriving again is a lockstep resend.  A stamp that cannot be indexed
+(negative, off the grid, implausibly far ahead, an old one replayed) is written to the bag like
+any other message but set aside from the counts (:class:`SampleSequence`, docs/RECORDING.md).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import json
 import struct
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from rotor_sim.ros.topics import MONITOR_TOPICS, PER_SAMPLE_TOPICS, TWIN_TOPICS
@@ -20,7 +23,7 @@ from rotor_monitor.record import msg_defs
 from rotor_monitor.record.bag_writer import BagWriter
 
 __all__ = ["MONITOR_TOPICS", "PER_SAMPLE_TOPICS", "RECORDED_TOPICS", "TWIN_TOPICS", "SampleSequence", "TopicRecorder",
-           "stamp_ns", "twin_bag_writer"]
+           "Verdict", "sample_index", "stamp_ns", "twin_bag_writer"]
 
 #: The topics the monitor records by default, with their types: the closed loop's (TWIN_TOPICS)
 #: and its own (MONITOR_TOPICS), from the topic table (docs/TOPICS.md).
@@ -28,50 +31,165 @@ RECORDED_TOPICS = {**TWIN_TOPICS, **MONITOR_TOPICS}
 
 
 def stamp_ns(data: bytes) -> int:
-    """The leading ``builtin_interfaces/Time`` of a CDR message (a Header's stamp, or /clock)."""
+    """The leading ``builtin_interfaces/Time`` of a CDR message (a Header's stamp, or /clock);
+    ValueError when there is none (too short) or it is not a time (``nanosec`` >= 1e9)."""
     if len(data) < 12:
         raise ValueError("message shorter than a CDR header and a stamp")
     fmt = "<iI" if data[1] & 1 else ">iI"  # encapsulation: CDR_LE (0x0001) or CDR_BE (0x0000)
     sec, nsec = struct.unpack_from(fmt, data, 4)
+    if nsec >= 1_000_000_000:
+        raise ValueError(f"stamp nanosec {nsec} >= 1e9")
     return sec * 1_000_000_000 + nsec
+
+
+#: How far the stamps may go before a sample is set aside (docs/RECORDING.md, "Stamps that cannot be indexed").
+FREE_GAP = 16  # a sample at most this many periods ahead of the newest is indexed at once
+CONFIRM = 8  # a bigger jump ahead, or time going back to near 0, needs this many samples in order
+RESTART_NEAR_ZERO = FREE_GAP  # a new run starts at k <= this (the simulator restarts at k = 0)
+MAX_JUMP_S = 600.0  # a jump ahead by more than 10 minutes of samples is never indexed
+MAX_INDEX = 1 << 27  # the bitmap's bound: k < 2^27 (16 MiB per topic; 37 h at 1 kHz)
+HELD_DUPLICATES = 64  # resends of a candidate's newest sample counted while it waits
+
+
+@dataclass
+class Verdict:
+    """What :meth:`SampleSequence.add` made of a sample: ``released`` are the samples now indexed
+    (``(k, duplicate, payload)``, in arrival order: a confirmed candidate's held samples, or this
+    one), after a new run was started when ``new_run``; ``refused`` the reason when this sample
+    was set aside; ``held`` when it waits for the samples after it to confirm it."""
+
+    released: list = field(default_factory=list)
+    new_run: bool = False
+    refused: str | None = None
+    held: bool = False
+
+
+def sample_index(stamp: int, period_ns: int) -> tuple[int | None, str | None]:
+    """``(k, None)`` for a stamp on the control grid within the index, else ``(None, reason)``."""
+    if stamp < 0:
+        return None, "negative"
+    k, rem = divmod(stamp, period_ns)
+    if rem:
+        return None, "off_grid"
+    if k >= MAX_INDEX:
+        return None, "beyond_index"
+    return k, None
+
+
+class _Candidate:
+    """Samples held until ``CONFIRM`` of them in order show a new run (``restart``) or a jump ahead."""
+
+    def __init__(self, kind: str, k: int, payload):
+        self.kind, self.held, self.dups = kind, [(k, payload)], 0
+
+    @property
+    def last(self) -> int:
+        return self.held[-1][0]
 
 
 class SampleSequence:
     """Which samples k (stamps k·T) arrived on one topic; a bit per sample.
 
-    A sample that arrived before and is older than the newest one starts a new run: a restarted
-    simulator counts again from k = 0 (a lockstep resend is the newest sample again, a
-    duplicate).  Missing samples are counted per run and summed."""
+    A sample is indexed when it is the newest again (a resend: a duplicate), at most ``FREE_GAP``
+    periods after the newest, or fills a hole of the current run.  A jump further ahead (up to
+    ``MAX_JUMP_S`` of samples), or time going back to near 0 (a restarted simulator counts again
+    from k = 0), is held until ``CONFIRM`` samples in order (gaps of at most ``FREE_GAP``) follow
+    it, and then indexed (the jump) or starts a new run (the restart); a sample that breaks the
+    order first sets the held ones aside.  An old sample seen before is a replay, set aside.
+    Set-aside samples are counted by reason in ``unindexed`` and never change the bitmap, the run
+    or the missing samples.  Missing samples are counted per run and summed."""
 
     def __init__(self, period_ns: int):
         self.period_ns = period_ns
+        self.max_jump = max(CONFIRM, int(MAX_JUMP_S * 1e9 // period_ns))
         self.bits = bytearray()
         self.unique = 0
         self.duplicates = 0
-        self.off_grid = 0
+        self.unindexed: dict[str, int] = {}
         self.first_k: int | None = None  # of the current run
         self.last_k: int | None = None
         self.runs = 1
         self._earlier_unique = 0
         self._earlier_missing = 0
+        self._cand: _Candidate | None = None
 
-    def add(self, stamp: int) -> None:
-        k, rem = divmod(stamp, self.period_ns)
-        if rem or k < 0:
-            self.off_grid += 1
-            return
+    @property
+    def off_grid(self) -> int:
+        return self.unindexed.get("off_grid", 0)
+
+    def refuse(self, reason: str, n: int = 1) -> None:
+        self.unindexed[reason] = self.unindexed.get(reason, 0) + n
+
+    def _seen(self, k: int) -> bool:
         byte, bit = divmod(k, 8)
-        if byte < len(self.bits) and self.bits[byte] >> bit & 1:
-            if k == self.last_k:
-                self.duplicates += 1
-                return
+        return byte < len(self.bits) and bool(self.bits[byte] >> bit & 1)
+
+    def add(self, stamp: int, payload=None) -> Verdict:
+        k, reason = sample_index(stamp, self.period_ns)
+        if reason is not None:
+            self.refuse(reason)
+            return Verdict(refused=reason)
+        c = self._cand
+        if c is not None and c.kind == "restart" and k > self.last_k:
+            self._abandon()  # the current run goes on: no restart
+        elif c is not None:
+            if k == c.last:
+                if c.dups < HELD_DUPLICATES:
+                    c.dups += 1
+                    return Verdict(held=True)
+                self.refuse("replayed")
+                return Verdict(refused="replayed")
+            if c.last < k <= c.last + FREE_GAP:
+                c.held.append((k, payload))
+                return self._confirm() if len(c.held) >= CONFIRM else Verdict(held=True)
+            self._abandon()
+        last = self.last_k
+        if last is None:
+            if k <= FREE_GAP:
+                return Verdict(released=[self._index(k, payload)])
+            return self._hold("jump", k, payload)
+        if k == last:
+            self.duplicates += 1
+            return Verdict(released=[(k, True, payload)])
+        if k > last + self.max_jump:
+            self.refuse("far_ahead")
+            return Verdict(refused="far_ahead")
+        if k > last + FREE_GAP:
+            return self._hold("jump", k, payload)
+        if k > last or (k >= self.first_k and not self._seen(k)):
+            return Verdict(released=[self._index(k, payload)])
+        if k <= RESTART_NEAR_ZERO:
+            return self._hold("restart", k, payload)
+        self.refuse("replayed")
+        return Verdict(refused="replayed")
+
+    def _hold(self, kind: str, k: int, payload) -> Verdict:
+        self._cand = _Candidate(kind, k, payload)
+        return Verdict(held=True)
+
+    def _abandon(self) -> None:
+        c, self._cand = self._cand, None
+        self.refuse(f"unconfirmed_{c.kind}", len(c.held) + c.dups)
+
+    def _confirm(self) -> Verdict:
+        c, self._cand = self._cand, None
+        out = Verdict(new_run=c.kind == "restart" and self.last_k is not None)
+        if out.new_run:
             self._new_run()
+        self.duplicates += c.dups  # resends while it waited (not handed out again)
+        out.released = [self._index(k, p) for k, p in c.held]
+        return out
+
+    def _index(self, k: int, payload) -> tuple[int, bool, object]:
+        byte, bit = divmod(k, 8)
         if byte >= len(self.bits):
-            self.bits.extend(bytes(max(byte + 1 - len(self.bits), len(self.bits))))
+            grow = max(byte + 1 - len(self.bits), len(self.bits))
+            self.bits.extend(bytes(min(grow, MAX_INDEX // 8 - len(self.bits))))
         self.bits[byte] |= 1 << bit
         self.unique += 1
         self.first_k = k if self.first_k is None else min(self.first_k, k)
         self.last_k = k if self.last_k is None else max(self.last_k, k)
+        return k, False, payload
 
     def _new_run(self) -> None:
         self._earlier_unique += self.unique
@@ -91,10 +209,19 @@ class SampleSequence:
         """Missing samples over all runs."""
         return self._earlier_missing + self.missing_in_run
 
+    def unindexed_counts(self) -> dict[str, int]:
+        """Samples set aside, by reason; the ones a candidate still holds are ``pending``."""
+        out = dict(self.unindexed)
+        if self._cand is not None:
+            out["pending"] = len(self._cand.held) + self._cand.dups
+        return out
+
     def summary(self) -> dict:
+        unindexed = self.unindexed_counts()
         return {"unique_samples": self._earlier_unique + self.unique, "first_k": self.first_k,
                 "last_k": self.last_k, "missing": self.missing, "duplicates": self.duplicates,
-                "off_grid": self.off_grid, "runs": self.runs}
+                "off_grid": self.off_grid, "runs": self.runs, "unindexed": unindexed,
+                "unindexed_total": sum(unindexed.values()), "index_bytes": len(self.bits)}
 
 
 class TopicRecorder:
@@ -134,9 +261,12 @@ class TopicRecorder:
             except ValueError:
                 self.bad += 1
         seq = self.sequences.get(topic)
-        if seq is not None and stamp is not None:
-            seq.add(stamp)
-        if self.writer is not None:
+        if seq is not None:
+            if stamp is None:
+                seq.refuse("unparsable")
+            else:
+                seq.add(stamp)
+        if self.writer is not None:  # every message is kept; a stamp MCAP cannot hold is replaced there
             self.writer.write(topic, data, recv_ns, stamp if stamp is not None else recv_ns)
 
     def tick(self) -> None:
@@ -156,13 +286,18 @@ class TopicRecorder:
                 # samples after this topic's last one that other topics have: lost at the end, or simply
                 # not arrived yet when the recording stopped (1 is normal for /amb/coil_currents)
                 entry["behind_newest"] = None if seq.last_k is None or newest is None else newest - seq.last_k
+            if self.writer is not None and self.writer.replaced.get(t):
+                entry["publish_time_replaced"] = self.writer.replaced[t]
             topics[t] = entry
         drops = {t: s.missing for t, s in self.sequences.items()}
+        aside = {t: e["unindexed"] for t, e in topics.items() if e.get("unindexed")}
         out = {"topics": topics, "received": sum(self.received.values()), "missing": drops,
-               "missing_total": sum(drops.values()), "newest_k": newest, "unparsable_stamps": self.bad}
+               "missing_total": sum(drops.values()), "newest_k": newest, "unparsable_stamps": self.bad,
+               "unindexed": aside, "unindexed_total": sum(sum(a.values()) for a in aside.values())}
         if self.writer is not None:
             out["bag"] = str(self.writer.path)
             out["chunks"] = self.writer.chunks_flushed
+            out["publish_time_replaced"] = sum(self.writer.replaced.values())
         return out
 
     def drop_report(self) -> str:
@@ -171,9 +306,12 @@ class TopicRecorder:
         dup = sum(q.duplicates for q in self.sequences.values())
         runs = max((q.runs for q in self.sequences.values()), default=1)
         behind = [f"{t} {e['behind_newest']}" for t, e in s["topics"].items() if (e.get("behind_newest") or 0) > 1]
+        aside = [f"{t} {sum(a.values())} ({', '.join(f'{r} {n}' for r, n in a.items())})"
+                 for t, a in s["unindexed"].items()]
         return (f"received {s['received']} messages on {len(self.types)} topics; missing samples: "
                 f"{', '.join(parts) if parts else 'none'}; duplicates {dup}"
                 + (f"; {runs} runs of the simulator (it restarted)" if runs > 1 else "")
+                + (f"; kept in the bag but not indexed: {', '.join(aside)}" if aside else "")
                 + (f"; ending short of sample {s['newest_k']}: {', '.join(behind)}" if behind else ""))
 
     def close(self, extra: Mapping[str, str] | None = None) -> None:

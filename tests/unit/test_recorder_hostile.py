@@ -1,0 +1,284 @@
+"""Hostile and faulty stamps and values on the recorded topics (pure, no DDS): the recorder keeps
+every message in the bag, sets aside (counts, never indexes) a stamp it cannot index, keeps the
+clean samples complete and its memory bounded; the monitor's summary refuses a displacement that
+is not physical (docs/RECORDING.md, "Stamps that cannot be indexed")."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+
+import pytest
+from mcap.reader import make_reader
+from rotor_monitor.live.live_classifier import LiveClassifier
+from rotor_monitor.live.loop_summary import LoopSummary
+from rotor_monitor.record.bag_recovery import bag_metadata, read_messages
+from rotor_monitor.record.bag_writer import BagWriter
+from rotor_monitor.record.topic_recorder import (
+    CONFIRM,
+    MAX_INDEX,
+    TWIN_TOPICS,
+    SampleSequence,
+    TopicRecorder,
+    twin_bag_writer,
+)
+from rotor_sim.model.params import TwinParams, to_ros_yaml
+from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, PER_SAMPLE_TOPICS
+from support.bag_fixtures import read_with_rosbags
+from support.twin_bags import T0, T, cdr, sample_msgs
+
+N = 300  # clean samples per topic
+C0 = TwinParams().amb.air_gap_m
+
+
+def recorder(path) -> TopicRecorder:
+    p = TwinParams()
+    rec = TopicRecorder(twin_bag_writer(path, p, to_ros_yaml(p), source="test"), T)
+    for topic, typ in TWIN_TOPICS.items():
+        rec.add_topic(topic, typ)
+    return rec
+
+
+def stamped(topic: str, k: int, sec: int | None = None, nanosec: int | None = None, **point) -> bytes:
+    """Sample k's message on ``topic`` with its stamp (or /clock's clock) overwritten."""
+    msg = sample_msgs(k)[topic]
+    st = msg.clock if topic == CLOCK else msg.header.stamp
+    if sec is not None:
+        st.sec = sec
+    if nanosec is not None:
+        st.nanosec = nanosec
+    for name, value in point.items():
+        setattr(msg.point, name, value)
+    return cdr(msg)
+
+
+def run(tmp_path, attack, topics=(DISPLACEMENT, COIL_CURRENTS)) -> tuple[dict, dict]:
+    """N clean samples on every topic; after each clean sample k, ``attack(k)`` gives the hostile
+    messages ([bytes]) sent on each of ``topics``.  Returns the recording summary and the number
+    of messages sent per topic."""
+    rec = recorder(tmp_path / "bag")
+    sent: dict[str, int] = {}
+    t = T0
+    for k in range(N):
+        for topic, msg in sample_msgs(k).items():
+            if topic == DIAGNOSTICS and k % 100:
+                continue
+            t += 1000
+            rec.on_message(topic, cdr(msg), t)
+            sent[topic] = sent.get(topic, 0) + 1
+            if topic in topics:
+                for data in attack(k, topic):
+                    t += 1000
+                    rec.on_message(topic, data, t)
+                    sent[topic] += 1
+    rec.close()
+    return rec.summary(), sent
+
+
+def check_bag(tmp_path, sent: dict) -> dict:
+    """The bag is readable by the project's reader and by rosbags, and holds every message sent."""
+    bag = tmp_path / "bag"
+    mine: dict[str, int] = {}
+    for m in read_messages(bag):
+        assert 0 <= m.publish_time_ns < 1 << 64 and m.log_time_ns >= T0
+        mine[m.topic] = mine.get(m.topic, 0) + 1
+    assert mine == sent
+    msgs, types, counts = read_with_rosbags(bag)
+    assert types == TWIN_TOPICS and counts == sent
+    assert {t: len(v) for t, v in msgs.items()} == sent
+    return json.loads(bag_metadata(bag)["custom_data"]["rotor_twin.recording"])
+
+
+def assert_clean(summary: dict) -> None:
+    """Every clean sample indexed, one run, nothing missing, the bitmap of N samples."""
+    indexed = [t for t in summary["topics"] if t in PER_SAMPLE_TOPICS]
+    assert len(indexed) == 6, indexed
+    for topic in indexed:
+        e = summary["topics"][topic]
+        assert (e["unique_samples"], e["missing"], e["runs"], e["first_k"], e["last_k"]) == (N, 0, 1, 0, N - 1), e
+        assert e["index_bytes"] <= 64, e  # N bits, doubled at most
+
+
+def test_negative_stamp_is_recorded_with_its_receive_time_and_set_aside(tmp_path):
+    summary, sent = run(tmp_path, lambda k, topic: [stamped(topic, k, sec=-1)] if k % 50 == 7 else [])
+    assert_clean(summary)
+    for topic in (DISPLACEMENT, COIL_CURRENTS):
+        e = summary["topics"][topic]
+        assert e["unindexed"] == {"negative": 6} and e["publish_time_replaced"] == 6, e
+    assert summary["publish_time_replaced"] == 12 and summary["unindexed_total"] == 12
+    assert check_bag(tmp_path, sent)["unindexed"] == summary["unindexed"]
+    with open(tmp_path / "bag" / "bag_0.mcap", "rb") as fh:  # publish time = log time for the replaced ones
+        pairs = [(m.log_time, m.publish_time) for _, ch, m in make_reader(fh).iter_messages() if m.publish_time > T0]
+    assert len(pairs) == 12 and all(lt == pt for lt, pt in pairs)
+
+
+def test_stamp_at_the_end_of_int32_seconds_does_not_grow_the_bitmap(tmp_path):
+    summary, sent = run(tmp_path, lambda k, topic: [stamped(topic, k, sec=2**31 - 1)] if k % 3 == 0 else [])
+    assert_clean(summary)
+    assert summary["topics"][DISPLACEMENT]["unindexed"] == {"beyond_index": 100}
+    check_bag(tmp_path, sent)
+
+
+def test_off_grid_and_invalid_nanosec_stamps_are_set_aside(tmp_path):
+    def attack(k, topic):
+        return [stamped(topic, k, nanosec=k * T % 1_000_000_000 + 7), stamped(topic, k, nanosec=2_000_000_000)]
+
+    summary, sent = run(tmp_path, attack)
+    assert_clean(summary)
+    e = summary["topics"][DISPLACEMENT]
+    assert e["unindexed"] == {"off_grid": N, "unparsable": N} and e["off_grid"] == N
+    check_bag(tmp_path, sent)
+
+
+def test_old_stamps_replayed_thousands_of_times_start_no_run(tmp_path):
+    """A spoofer replaying old stamps (and the first samples, the look of a restart) between the
+    live samples: no phantom run, no duplicate, nothing missing."""
+    rng = random.Random(1)
+
+    def attack(k, topic):
+        if k < 20:
+            return []
+        return [stamped(topic, rng.randrange(k - 1)) for _ in range(10)] + [stamped(topic, 0)] * 5
+
+    summary, sent = run(tmp_path, attack)
+    assert_clean(summary)
+    e = summary["topics"][DISPLACEMENT]
+    assert e["duplicates"] == 0 and e["unindexed_total"] == (N - 20) * 15 > 4000, e
+    assert set(e["unindexed"]) <= {"replayed", "unconfirmed_restart", "pending"}
+    check_bag(tmp_path, sent)
+
+
+def test_jump_ahead_adds_no_missing_samples(tmp_path):
+    """One stamp far ahead (a minute, or a day: beyond the 10-minute bound) between live samples."""
+    def attack(k, topic):
+        return [stamped(topic, k + 60_000), stamped(topic, k + 86_400_000)] if k % 10 == 5 else []
+
+    summary, sent = run(tmp_path, attack)
+    assert_clean(summary)
+    assert summary["topics"][DISPLACEMENT]["unindexed"] == {"unconfirmed_jump": 30, "far_ahead": 30}
+    assert summary["missing_total"] == 0 and summary["newest_k"] == N - 1
+    check_bag(tmp_path, sent)
+
+
+def test_restart_is_still_a_new_run_and_a_gap_is_still_missing(tmp_path):
+    """The evidence of a restart (time back to 0, then samples in order) and of a real loss (a gap,
+    then the stream goes on from there) is still taken."""
+    rec = recorder(tmp_path / "bag")
+    t = T0
+    for k in [*range(N), *range(N), *range(N + 100, N + 120)]:  # run 1; run 2; 100 samples lost
+        t += 1000
+        rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, k), t)
+    rec.close()
+    e = rec.summary()["topics"][DISPLACEMENT]
+    assert (e["runs"], e["unique_samples"], e["missing"], e["duplicates"], e["unindexed"]) == (2, 2 * N + 20, 100, 0,
+                                                                                              {})
+    assert "2 runs of the simulator" in rec.drop_report()
+
+
+def test_a_new_run_releases_its_held_samples_once_confirmed():
+    s = SampleSequence(T)
+    for k in range(100):
+        assert s.add(k * T, k).released == [(k, False, k)]
+    assert s.add(99 * T).released == [(99, True, None)]  # a resend
+    held = [s.add(k * T, ("run 2", k)) for k in range(CONFIRM - 1)]
+    assert all(v.held and not v.released for v in held) and s.runs == 1
+    s.add((CONFIRM - 2) * T, "resent")  # the candidate's newest again: a resend while it waits
+    v = s.add((CONFIRM - 1) * T, ("run 2", CONFIRM - 1))
+    assert v.new_run and s.runs == 2 and [p for _, _, p in v.released] == [("run 2", k) for k in range(CONFIRM)]
+    assert s.duplicates == 2 and s.unindexed == {}
+
+
+def test_bitmap_stays_bounded_under_random_garbage():
+    rng = random.Random(7)
+    s = SampleSequence(T)
+    for k in range(2000):
+        s.add(k * T)
+        for _ in range(5):
+            s.add(rng.choice([-rng.randrange(1 << 62), rng.randrange(1 << 62), MAX_INDEX * T,
+                              rng.randrange(k + 1) * T + 1, rng.randrange(max(1, k - 20)) * T]))
+    assert (s.unique, s.missing, s.runs, s.last_k) == (2000, 0, 1, 1999)
+    assert len(s.bits) <= 512 and sum(s.unindexed_counts().values()) + s.duplicates == 10000
+
+
+def test_bag_writer_never_raises_on_a_publish_time_mcap_cannot_hold(tmp_path):
+    with BagWriter(tmp_path / "bag") as w:
+        w.add_topic(DISPLACEMENT, TWIN_TOPICS[DISPLACEMENT])
+        data = cdr(sample_msgs(1)[DISPLACEMENT])
+        for pt in (-1, -(1 << 63), 1 << 64, 5):
+            w.write(DISPLACEMENT, data, T0, pt)
+        with pytest.raises(ValueError, match="log_time_ns"):
+            w.write(DISPLACEMENT, data, -1, 5)  # the receive time is the recorder's own, not content
+    assert w.replaced == {DISPLACEMENT: 3}
+    assert [m.publish_time_ns for m in read_messages(tmp_path / "bag")] == [T0, T0, T0, 5]
+
+
+def test_displacement_of_1e30_is_recorded_but_refused_by_the_summary(tmp_path):
+    summary, sent = run(tmp_path, lambda k, topic: [stamped(topic, k, x=1e30)] if k % 10 == 0 else [],
+                        topics=(DISPLACEMENT,))
+    assert_clean(summary)
+    assert summary["topics"][DISPLACEMENT]["duplicates"] == 30  # its stamp is fine: the recorder keeps it
+    check_bag(tmp_path, sent)
+    s = LoopSummary(C0)
+    for k in range(100):
+        s.add(k * 1e-3, 0.5 * C0, 0.0)
+        s.add(k * 1e-3, 1e30, 0.0)
+        s.add(k * 1e-3, 21 * C0, 0.0)
+        s.add(k * 1e-3, math.nan, 0.0)
+    t = s.totals()
+    assert t["peak_rho"] == pytest.approx(0.5) and not t["rub"] and t["samples"] == 100
+    assert t["refused_samples"] == {"beyond_air_gaps": 200, "non_finite": 100} and t["non_finite_samples"] == 100
+    lc = LiveClassifier(C0)
+    lc.add(0.0, 1e30, 0.0, 0.0, 0.0, 0.0)
+    lc.add(0.0, 0.0, 0.0, math.inf, 0.0, 0.0)
+    assert not lc.buf and lc.refused == {"beyond_air_gaps": 1, "non_finite": 1}
+
+
+def test_monitor_callbacks_refuse_without_raising_and_count_one_run_per_restart():
+    """The monitor node's displacement/velocity/shaft callbacks on a stand-in node (no DDS): hostile
+    stamps and values change nothing but their counts; a restart is one new run."""
+    from types import MethodType, SimpleNamespace
+
+    from rotor_monitor.live.growth_watch import GrowthWatch
+    from rotor_monitor.monitor_node import MonitorNode
+    from rotor_sim.ros.topics import SHAFT, VELOCITY
+
+    logs = []
+    node = SimpleNamespace(summary=LoopSummary(C0), period_ns=T, stamps=SampleSequence(T), growth=GrowthWatch(),
+                           params=TwinParams(), opt={"classify": False}, input=SimpleNamespace(sample=lambda: None),
+                           outputs=SimpleNamespace(displacement=lambda msg: None), publish_growth=lambda stamp: None,
+                           get_logger=lambda: SimpleNamespace(info=logs.append))
+    for name in ("join", "take_displacement", "refused", "restart_windows", "on_displacement", "on_velocity",
+                 "on_shaft"):
+        setattr(node, name, MethodType(getattr(MonitorNode, name), node))
+
+    def send(k, **kw):
+        msgs = sample_msgs(k)
+        for topic, cb in ((DISPLACEMENT, node.on_displacement), (VELOCITY, node.on_velocity),
+                          (SHAFT, node.on_shaft)):
+            m = msgs[topic]
+            for attr, value in kw.items():
+                setattr(m.header.stamp, attr, value)
+            if topic == DISPLACEMENT:  # inside the air gap (sample_msgs' positions grow with k)
+                m.point.x, m.point.y = 0.5 * C0 * math.cos(k), 0.5 * C0 * math.sin(k)
+            cb(m)
+
+    for _run in range(2):
+        for k in range(N):
+            send(k)
+            send(k, sec=-1)
+            send(k, sec=2**31 - 1)
+            send(k, nanosec=k * T % 1_000_000_000 + 3)
+            if k > 20:
+                send(k // 2)  # an old stamp replayed
+            m = sample_msgs(k)[DISPLACEMENT]
+            m.point.x = 1e30
+            node.on_displacement(m)
+    t = node.summary.totals()
+    assert t["simulator_runs"] == 2 and t["samples"] == 2 * N and t["peak_rho"] == pytest.approx(0.5)
+    assert t["sim_time_s"] == pytest.approx(2 * (N - 1) * T * 1e-9)
+    assert t["refused_samples"]["beyond_air_gaps"] == 2 * N
+    assert t["refused_samples"]["velocity_negative"] == 2 * N
+    u = node.stamps.unindexed_counts()
+    assert u["negative"] == u["beyond_index"] == u["off_grid"] == 2 * N and node.stamps.runs == 2
+    assert len(logs) == 1 and "a new simulator run" in logs[0]
