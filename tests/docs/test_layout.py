@@ -25,7 +25,10 @@ def _layout() -> list[tuple[Path, list[str]]]:
         if not line.strip():
             continue
         head, _, rest = line.strip().partition(" ")
-        assert head.endswith("/"), f"README layout: {line!r} does not start with a folder"
+        if not head.endswith("/"):  # a continuation of the row above
+            assert rows, f"README layout: {line!r} does not start with a folder"
+            rows[-1][1].extend(re.findall(r"\b([a-z_]+\.py)\b", line))
+            continue
         if line.startswith(" "):
             assert base is not None, f"README layout: {line!r} is indented under nothing"
             folder = base / head

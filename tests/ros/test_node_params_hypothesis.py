@@ -72,7 +72,8 @@ def test_any_value_is_applied_or_refused_by_name_and_the_node_keeps_working(node
         if ok:
             now = node.get_parameter(name).value
             assert not (isinstance(now, float) and not math.isfinite(now)), (name, now)
-            node.set_parameters([Parameter(name, value=before)])  # back, so the next example starts clean
+            back = node.set_parameters([Parameter(name, value=before)])[0]  # so the next example starts clean
+            assert back.successful, (name, value, "could not be set back:", back.reason)
         else:
             assert name in reason, (name, value, reason)
             assert node.get_parameter(name).value == before  # a refused change leaves the value alone
@@ -89,7 +90,8 @@ def test_any_value_is_applied_or_refused_by_name_and_the_node_keeps_working(node
 def test_an_integer_for_a_double_is_taken_and_a_string_is_refused_by_name(nodes):
     sim = nodes["sim"]
     ok, _ = set_one(sim, "rotor.spin_speed_rad_s", 400)  # what `ros2 param set ... 400` sends
-    assert ok and sim.params.rotor.spin_speed_rad_s == 400.0 and isinstance(sim.params.rotor.spin_speed_rad_s, float)
+    assert ok, _
+    assert sim.params.rotor.spin_speed_rad_s == 400.0 and isinstance(sim.params.rotor.spin_speed_rad_s, float)
     ok, reason = set_one(sim, "rotor.spin_speed_rad_s", "fast")
     assert not ok and reason.startswith("rotor.spin_speed_rad_s: expected a number")
     ok, reason = set_one(sim, "rotor.mass_kg", 3.0)

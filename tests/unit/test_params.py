@@ -39,6 +39,8 @@ INVALID = {
     "section not a mapping": ({"rotor": 3.0}, "rotor", "mapping"),
     "step not dividing period": ({"numerics": {"step_s": 3e-5}}, "numerics.step_s", "period/n"),
     "step longer than period": ({"numerics": {"step_s": 2e-3}}, "numerics.step_s", "period/n"),
+    "absurd spin speed": ({"rotor": {"spin_speed_rad_s": 1e5}}, "rotor.spin_speed_rad_s", "[0, 10000] rad/s"),
+    "absurd eccentricity": ({"rotor": {"eccentricity_m": 1.0}}, "rotor.eccentricity_m", "[0, 0.01] m"),
     "asymmetry above k": ({"rotor": {"stiffness_asymmetry_n_per_m": 3.5e5}}, "rotor.stiffness_asymmetry_n_per_m",
                           "below rotor.stiffness_n_per_m"),
 }

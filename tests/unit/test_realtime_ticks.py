@@ -25,6 +25,7 @@ def test_the_delay_line_of_lockstep_and_bias_before_any_answer():
     assert np.array_equal(t.currents_for(0, 10.001, True), BIAS)
     assert np.array_equal(t.currents_for(1, 10.002, True), BIAS)
     t.sent(0, 10.0)
+    t.sent(1, 10.001)  # an answer is kept only for a sample published (AnswerBook's invariant)
     t.book.put(0, cur(0))
     t.book.put(1, cur(1))
     assert np.array_equal(t.currents_for(2, 10.003, True), cur(0))  # tick k applies the answer to k - d
@@ -55,6 +56,7 @@ def test_the_wait_runs_from_the_publication_when_the_sample_went_out_after_the_d
 def test_no_wait_for_an_answer_that_will_not_come_or_after_the_watchdog():
     t = ticks(delay=1, wait=5.0)
     t.sent(5, 10.005)
+    t.sent(6, 10.006)
     t.book.put(4, cur(4))
     t.book.put(6, cur(6))  # the controller answered sample 6: sample 5 was skipped (1-deep queue)
     assert np.array_equal(t.currents_for(6, t.due_time(6), True), cur(4))
@@ -91,3 +93,20 @@ def test_an_overdue_sample_is_resent_once_per_timeout_and_keeps_its_first_send_t
     assert not st.overdue(7, 0.62, 0.5) and st.overdue(7, 1.11, 0.5)
     st.answered(7, 1.2)
     assert list(st.latencies) == [1.2]  # latency from the first publication
+
+
+def test_an_answer_to_a_sample_not_published_is_not_kept():
+    """One answer stamped far ahead must not move ``newest``: ticks would stop waiting and the
+    pruning would forget the real answers (the book's invariant, also the simulator's gate)."""
+    t = ticks(delay=1, wait=5.0)
+    for k in range(100):
+        t.sent(k, 10.0 + k * T)
+        assert t.book.put(k, cur(k))
+    assert not t.book.put(10**9, np.full(4, 1e30))  # far future: refused, nothing kept
+    assert not t.book.put(-5, cur(0))
+    assert t.book.newest == 99 and t.book.get(10**9) is None
+    assert all(t.book.get(k) is not None for k in range(100 - t.book.keep, 100))  # nothing pruned
+    t.sent(100, 10.1)
+    assert t.currents_for(101, t.due_time(101), True) is None  # still waits for the real answer 100
+    assert t.book.put(100, cur(100))
+    assert np.array_equal(t.currents_for(101, t.due_time(101), True), cur(100)) and t.late_answers == 0

@@ -6,15 +6,17 @@ so the simulator can pair them (lockstep) and measure the round trip.
 
 from __future__ import annotations
 
-import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rotor_sim.analysis.linear import stability
+from rotor_sim.analysis.operating_point import live_refusal
+from rotor_sim.analysis.operating_point import warm as warm_live_check
+from rotor_sim.ros.input_gate import SampleGate
 from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.log_throttle import KindThrottle
-from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp
+from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp, period_ns
 from rotor_sim.ros.node_main import run_node
 from rotor_sim.ros.parameters import Option
 from rotor_sim.ros.stamp_join import StampJoin
@@ -29,6 +31,9 @@ OPTIONS = (
     Option("velocity_source", "measured", "", f"measured: {VELOCITY}; filtered_derivative: differentiate "
            f"{DISPLACEMENT} through a first-order filter", choices=("measured", "filtered_derivative"), live=True),
     Option("derivative_cutoff_hz", 200.0, "Hz", "cut-off of the derivative filter", 0.1, 1e6, live=True),
+    Option("allow_unstable", False, "", "accept a live change of the law (gains, mode, bias, velocity source, "
+           "cut-off) that fails the operating-point check (analysis/operating_point.py), with a warning",
+           live=True),
     Option("output_qos_depth", 1000, "1", f"history depth of {COIL_CURRENTS} (reliable QoS): how far a "
            "recording monitor may lag before it loses answers", 1, 1000000),
     Option("qos_depth", 10, "1", "history depth of the input topics (reliable QoS): samples queued while an "
@@ -38,6 +43,9 @@ OPTIONS = (
            "arrived for this long (wall time; only once a first sample came: before that it is waiting); keep it "
            "above the simulator's lockstep_resend_s, a normal pause in lockstep",
            0.05, 3600.0, live=True),
+    Option("wait_answer_readers", 0, "1", f"answer only once this many readers have matched {COIL_CURRENTS} "
+           "(2 with a recording monitor: the simulator and the monitor), so that the bag holds the first answers; "
+           "until then samples go unanswered and the simulator resends them", 0, 100),
 )
 LIVE = frozenset({"controller.mode", "controller.kp_a_per_m", "controller.kd_as_per_m", "amb.bias_current_a"})
 PENDING_MAX = 1000  # samples kept while waiting for their displacement or velocity
@@ -55,8 +63,13 @@ class ControllerNode(TwinNode):
                         for _ in range(2)]
         self.join = StampJoin(("displacement", "velocity"), PENDING_MAX)  # measured mode: by stamp
         self.answered = 0
+        self.held_back = 0  # samples not answered while the expected readers of the answers had not matched
+        self.readers_ready = False
         self.warn = KindThrottle(self.get_logger())
-        self.dropped = 0
+        # the gate of both input topics (rotor_sim/ros/input_gate.py); its bounds come from parameters
+        # no node changes while running (air gap, shaft, contact, mass)
+        self.gate = SampleGate.for_params(self.params, period_ns(self.params.controller.rate_hz))
+        self.dropped = 0  # samples refused by the gate, all reasons (gate.refused has them by reason)
         qos = qos_profile(self.opt["qos_depth"])
         out_qos = qos_profile(self.opt["output_qos_depth"])
         self.pub = self.create_publisher(JointState, COIL_CURRENTS, out_qos)
@@ -70,17 +83,20 @@ class ControllerNode(TwinNode):
         report = stability(self.params)
         if not report.stable:
             self.get_logger().error("linearised loop is unstable: " + "; ".join(report.reasons))
+        warm_live_check()  # the first live retune must not pay for first calls (it stalled the loop 0.2-0.3 s)
 
-    def _bad(self, topic: str, what: str) -> None:
+    def _bad(self, topic: str, reason: str) -> None:
+        """A sample the gate refused: counted and logged; it reaches neither the join nor the filters."""
         self.dropped += 1
-        self.warn.warn(topic, f"{topic}: dropped sample: {what}")
+        self.warn.warn(f"{topic} {reason}", f"{topic}: dropped sample ({reason}): {self.gate.detail}")
 
     def on_displacement(self, msg: PointStamped):
         """Answer a displacement sample (once its velocity is known, in ``measured`` mode)."""
         x, y = msg.point.x, msg.point.y
-        if not (math.isfinite(x) and math.isfinite(y)):
-            return self._bad(DISPLACEMENT, f"non-finite x={x}, y={y}")
         k = ns_from_stamp(msg.header.stamp)
+        reason = self.gate.displacement(k, x, y)
+        if reason:
+            return self._bad(DISPLACEMENT, reason)
         self.input.sample(k)
         if self.opt["velocity_source"] == "filtered_derivative":
             vx, vy = self.filters[0].update(x), self.filters[1].update(y)
@@ -88,12 +104,13 @@ class ControllerNode(TwinNode):
         self._joined(self.join.add("displacement", k, (msg.header.stamp, x, y)))
 
     def on_velocity(self, msg: Vector3Stamped):
-        vx, vy = msg.vector.x, msg.vector.y
-        if not (math.isfinite(vx) and math.isfinite(vy)):
-            return self._bad(VELOCITY, f"non-finite vx={vx}, vy={vy}")
         if self.opt["velocity_source"] != "measured":
-            return
+            return  # not read: nothing to refuse
+        vx, vy = msg.vector.x, msg.vector.y
         k = ns_from_stamp(msg.header.stamp)
+        reason = self.gate.velocity(k, vx, vy)  # also: not ahead of the newest displacement (a forged pair)
+        if reason:
+            return self._bad(VELOCITY, reason)
         self.input.sample()
         self._joined(self.join.add("velocity", k, (vx, vy)))
 
@@ -116,15 +133,30 @@ class ControllerNode(TwinNode):
         return "pending samples dropped"
 
     def answer(self, stamp, x, y, vx, vy):
+        if not self.readers_ready:
+            # an answer published before a reader matched never reaches it (volatile QoS): hold back until
+            # the readers the run expects have matched (the simulator resends an unanswered sample)
+            if self.pub.get_subscription_count() < self.opt["wait_answer_readers"]:
+                self.held_back += 1
+                return
+            self.readers_ready = True
         self.pub.publish(currents_msg(stamp, pole_currents((x, y, vx, vy), self.G)))
         self.answered += 1
 
     def apply_changes(self, candidate, opts):
-        report = stability(candidate)
-        if not report.stable:
-            old, new = self.params.flat(), candidate.flat()
-            changed = ", ".join(k for k in new if new[k] != old[k]) or "the change"
-            return f"{changed}: refused, the linearised loop would be unstable: " + "; ".join(report.reasons)
+        old, new = self.params.flat(), candidate.flat()
+        changed = [k for k in new if new[k] != old[k]] + [k for k in opts if opts[k] != self.opt.get(k)]
+        if set(changed) & (LIVE | {"velocity_source", "derivative_cutoff_hz"}):
+            after = {**self.opt, **opts}
+
+            def cutoff(o):
+                return o["derivative_cutoff_hz"] if o["velocity_source"] == "filtered_derivative" else None
+
+            why = live_refusal(candidate, changed, cutoff(after))
+            if why and not after["allow_unstable"]:
+                return why
+            if why:
+                self.get_logger().warning(why.replace("refused by", "accepted (allow_unstable) despite"))
         self.params = candidate
         self.G = law_vector(candidate)
         self.opt.update(opts)
@@ -137,12 +169,13 @@ class ControllerNode(TwinNode):
         return None
 
     def publish_diagnostics(self):
-        values = {"answered": self.answered, "dropped_messages": self.dropped,
+        values = {"answered": self.answered, "held_back": self.held_back,
+                  "dropped_messages": self.dropped, "refused": self.gate.refused,
                   "mode": self.params.controller.mode, "bias_current_a": float(self.G[0]),
                   "kp_a_per_m": float(self.G[1]), "kd_as_per_m": float(self.G[2])}
-        level = "WARN" if self.dropped else "OK"
+        level, text = ("WARN", f"running; refused {self.dropped} input samples") if self.dropped else ("OK", "running")
         self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_controller: PD law",
-                                         "rotor_controller", level, "running", values))
+                                         "rotor_controller", level, text, values))
         self.input.repeat()  # while stale, like every status (logged once)
 
 

@@ -20,9 +20,12 @@ from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from rotor_sim.analysis.operating_point import live_refusal
+from rotor_sim.analysis.operating_point import warm as warm_live_check
 from rotor_sim.engine.realtime_ticks import RealTimeTicks
 from rotor_sim.engine.sim_engine import SimEngine
 from rotor_sim.engine.sim_stats import SimStats
+from rotor_sim.ros.input_gate import CurrentsGate, Refused
 from rotor_sim.ros.log_throttle import KindThrottle
 from rotor_sim.ros.messages import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
 from rotor_sim.ros.node_main import run_node
@@ -41,11 +44,13 @@ class SimNode(TwinNode):
         self.engine = SimEngine(self.params, state0=self.opt["initial_state"], unbounded_rho=self.opt["unbounded_rho"],
                                 omega0=0.0 if run_up else None)
         self.engine.warmup()
+        warm_live_check()  # a live change is checked in the parameter callback: no first-call cost there
         if run_up:
             self.engine.set_spin(self.params.rotor.spin_speed_rad_s,
                                  self.params.rotor.spin_speed_rad_s / self.opt["run_up_s"])
         self.period_ns = period_ns(self.params.controller.rate_hz)
-        self.stats = SimStats()
+        self.gate = CurrentsGate(self.period_ns, self.opt["current_limit_a"])  # what on_currents refuses
+        self.stats = SimStats(self.gate.refused)
         self.warn = KindThrottle(self.get_logger())
         self.last_currents = self.engine.bias_currents.copy()  # applied last (the `hold` fail-safe)
         self.ticks = RealTimeTicks(self.params.control_period_s, self.opt["real_time_factor"],
@@ -78,6 +83,7 @@ class SimNode(TwinNode):
         now = time.perf_counter()
         self.stats.sent(k, now)
         self.ticks.sent(k, now)
+        self.gate.published(k)
         fx, fy = e.contact()
         msgs = state_msgs(stamp, *e.state, e.shaft.phase, e.shaft.omega, fx, fy)
         for pub, topic in self.sample_pubs:
@@ -86,6 +92,8 @@ class SimNode(TwinNode):
     def publish_diagnostics(self):
         e = self.engine
         level, msg = "OK", "running"
+        if self.stats.dropped:
+            level, msg = "WARN", f"running; refused {self.stats.dropped} {COIL_CURRENTS} messages"
         if e.unbounded:
             level, msg = "ERROR", f"motion unbounded (r/c0 > {e.unbounded_rho:g}): integration stopped"
         elif self.failsafe_on:
@@ -99,19 +107,28 @@ class SimNode(TwinNode):
 
     # -- inputs ----------------------------------------------------------------------------
     def on_currents(self, msg: JointState):
-        """Coil currents from the controller: validate, then apply or answer lockstep."""
+        """Coil currents from the controller: pass the gate, then apply or answer lockstep.
+
+        A refused message changes nothing: not the answer book, the watchdog, the fail-safe
+        or the latency statistics (rotor_sim/ros/input_gate.py)."""
         try:
             currents = np.array(currents_from_msg(msg))
-        except ValueError as exc:
-            self.stats.dropped += 1
-            self.warn.warn(str(exc).split(":")[1], f"dropped: {exc}")
+        except Refused as exc:
+            self.gate.count(exc.reason, str(exc))
+            self.warn.warn(exc.reason, f"dropped: {exc}")
             return
-        k_ans = ns_from_stamp(msg.header.stamp) // self.period_ns
-        self.stats.answered(k_ans, time.perf_counter())
+        stamp_ns = ns_from_stamp(msg.header.stamp)
         realtime = not self.opt["lockstep"]
-        if realtime and self.ticks.wall0 is not None and self.engine.k - k_ans > self.opt["max_answer_age_periods"]:
-            self.stats.stale += 1
+        # real time, once the clock runs: answers older than max_answer_age_periods are stale; lockstep:
+        # an old answer is a duplicate after a resend (accepted, and ignored below)
+        age = self.opt["max_answer_age_periods"] if realtime and self.ticks.wall0 is not None else None
+        reason = self.gate.check(stamp_ns, currents, self.engine.k, age)
+        if reason is not None:
+            if reason != "too_old":  # a stale answer is the loop's lateness, counted only
+                self.warn.warn(reason, f"dropped: {COIL_CURRENTS}: refused ({reason}): {self.gate.detail}")
             return
+        k_ans = stamp_ns // self.period_ns
+        self.stats.answered(k_ans, time.perf_counter())
         self.since_current = 0
         if self.failsafe_on:
             self.failsafe_on = False
@@ -124,7 +141,8 @@ class SimNode(TwinNode):
                 self.engine.tick_lockstep(currents)
                 self.after_tick()
             return
-        self.ticks.book.put(k_ans, currents)
+        if not self.ticks.book.put(k_ans, currents):  # never after the gate (the book's invariant)
+            return
         if self.ticks.wall0 is None:
             self.ticks.wall0 = time.perf_counter()  # the loop is closed: start the real-time clock
         else:
@@ -182,19 +200,40 @@ class SimNode(TwinNode):
     def resend(self):
         """Lockstep: start once the peers are there; republish a sample whose answer is overdue."""
         if not self.started:
-            n = self.opt["wait_subscribers"]
-            if (min(self.pub_disp.get_subscription_count(), self.pub_vel.get_subscription_count()) >= n
-                    and self.count_publishers(COIL_CURRENTS) >= 1
-                    and self.count_subscribers(COIL_CURRENTS) >= self.opt["wait_answer_readers"]):
+            if self.peers_ready():
                 self.started = True
                 self.publish_sample()
         elif (self.opt["lockstep"] or self.ticks.wall0 is None) and not self.engine.unbounded and \
                 self.stats.overdue(self.engine.k, time.perf_counter(), self.opt["lockstep_resend_s"]):
             self.publish_sample()
 
+    def peers_ready(self) -> bool:
+        """Every reader the run waits for has *matched* this simulator's publishers (a matched reliable
+        reader gets every sample from the first; a reader only seen on the graph may not yet): the
+        controller and the monitor on the state topics, a recording monitor on every per-sample topic.
+        The controller's answers need a publisher, and their readers are counted on the graph (the
+        controller itself waits until they have matched it: its ``wait_answer_readers``)."""
+        recorders = max(self.opt["wait_answer_readers"] - 1, 0)  # the readers of the answers but this one
+        state = min(self.pub_disp.get_subscription_count(), self.pub_vel.get_subscription_count())
+        rest = min(p.get_subscription_count() for p in (self.pub_clock, self.pub_shaft, self.pub_contact))
+        return (state >= self.opt["wait_subscribers"] and rest >= recorders
+                and self.count_publishers(COIL_CURRENTS) >= 1
+                and self.count_subscribers(COIL_CURRENTS) >= self.opt["wait_answer_readers"])
+
     def apply_changes(self, candidate, opts):
+        ramp = opts.get("speed_ramp_rad_s2", self.opt["speed_ramp_rad_s2"])
+        old, new = self.params.flat(), candidate.flat()
+        changed = [k for k in new if new[k] != old[k]]
+        if changed:
+            w0, w1 = self.params.rotor.spin_speed_rad_s, candidate.rotor.spin_speed_rad_s
+            speeds = tuple(np.linspace(w0, w1, 6)[1:-1]) if ramp > 0 and w0 != w1 else ()  # a ramp: on the way
+            why = live_refusal(candidate, changed + [k for k in opts if opts[k] != self.opt.get(k)],
+                               speeds=speeds)
+            if why and not opts.get("allow_unstable", self.opt["allow_unstable"]):
+                return why
+            if why:
+                self.get_logger().warning(why.replace("refused by", "accepted (allow_unstable) despite"))
         try:
-            ramp = opts.get("speed_ramp_rad_s2", self.opt["speed_ramp_rad_s2"])
             if candidate.rotor.spin_speed_rad_s != self.params.rotor.spin_speed_rad_s or "speed_ramp_rad_s2" in opts:
                 self.engine.set_spin(candidate.rotor.spin_speed_rad_s, ramp)
             self.engine.set_eccentricity(candidate.rotor.eccentricity_m)

@@ -14,7 +14,17 @@ OPTIONS = (
     Option("duration_s", 0.0, "s", "stop after this much simulated time (0 = run until stopped)", 0.0, 1e9, live=True),
     Option("max_answer_age_periods", 3, "1", "real time: currents answering a sample older than this many "
            "periods are stale and ignored (they count as missing for the watchdog)", 0, 1000000, live=True),
-    Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages", 1, 1000000, live=True),
+    Option("current_limit_a", 100.0, "A", f"refuse a {COIL_CURRENTS} answer with a pole current beyond ±this: "
+           "20 × amb.max_current_a's default 5 A.  The controller sends the unclamped law, whose pole currents "
+           "in a clean run go below 0 A and, in the runaway of pd_weak_quasi before the unbounded stop, reach "
+           "19 A, so the limit must sit well above that (a refused answer stalls lockstep); it still refuses "
+           "the absurd (1e30 A).  Raise it with the bias current", 0.001, 1e4),
+    Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages (at most 1000: "
+           "1 s at 1 kHz, three times the longest controller stall seen on the loaded machine; without currents "
+           "the held or bias currents lose the rotor within tenths of a second)", 1, 1000, live=True),
+    Option("allow_unstable", False, "", "accept a live change of rotor.spin_speed_rad_s or rotor.eccentricity_m "
+           "that fails the operating-point check (analysis/operating_point.py; measured velocity assumed), with a "
+           "warning", live=True),
     Option("failsafe", "coils_off", "", "currents applied when the watchdog fires (coils_off: the shaft carries "
            "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES, live=True),
     Option("speed_ramp_rad_s2", 0.0, "rad/s^2", "rate at which spin-speed changes are approached (0 = at once)",
@@ -36,7 +46,8 @@ OPTIONS = (
     Option("wait_subscribers", 1, "1", f"start once this many nodes subscribe to {DISPLACEMENT} and "
            f"{VELOCITY} (the controller, and the monitor) and a controller publishes currents", 0, 100),
     Option("wait_answer_readers", 0, "1", f"also wait until this many nodes subscribe to {COIL_CURRENTS} (this "
-           "simulator counts: 2 with a recording monitor, so that the bag holds the first answers too)", 0, 100),
+           "simulator counts: 2 with a recording monitor, so that the bag holds the first answers too) and all but "
+           "this one have matched every per-sample topic of the simulator", 0, 100),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )
 LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})

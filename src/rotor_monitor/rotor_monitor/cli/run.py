@@ -94,13 +94,17 @@ def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_u
                "rerun_file": str(out / RRD_FILE) if rerun == "save" else "", "nice": 0 if lockstep else 10}
     sim = {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
            "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json")}
+    nodes = {"rotor_sim": sim, "rotor_monitor": monitor}
     if record:
         monitor["record_dir"] = str(out / BAG_DIR)
-        sim["wait_answer_readers"] = 2  # this simulator and the recording monitor: no answer goes unrecorded
+        # the simulator and the recording monitor read the answers: the loop starts once both have matched
+        # (the controller holds its answers back until then), so no sample or answer goes unrecorded
+        sim["wait_answer_readers"] = 2
+        nodes["rotor_controller"] = {"wait_answer_readers": 2}
         if lockstep:  # the loop does not wait for the monitor: give it 10 s of history to catch up from
             sim["qos_depth"] = monitor["qos_depth"] = 10000
-            return {"rotor_sim": sim, "rotor_monitor": monitor, "rotor_controller": {"output_qos_depth": 10000}}
-    return {"rotor_sim": sim, "rotor_monitor": monitor}
+            nodes["rotor_controller"]["output_qos_depth"] = 10000
+    return nodes
 
 
 def _niced(name: str, lockstep: bool, record: bool) -> list[str]:

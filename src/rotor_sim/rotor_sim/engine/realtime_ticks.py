@@ -24,20 +24,33 @@ KEEP = 64  # answers (and send times) remembered, in samples
 
 
 class AnswerBook:
-    """Coil currents received, by the index of the sample they answer."""
+    """Coil currents received, by the index of the sample they answer.
+
+    Invariant: ``newest`` never passes ``published``, the newest sample the simulator has
+    published (:meth:`RealTimeTicks.sent` keeps it).  A sample not sent yet has no real answer,
+    and one answer stamped far ahead would otherwise move ``newest`` there: every tick would
+    then stop waiting (a later sample looks answered) and the pruning below would forget the
+    real answers.  The caller refuses such an answer first (``CurrentsGate``, reason ``ahead``);
+    :meth:`put` refuses it again by itself.  ``published`` None (a book used alone): no limit.
+    """
 
     def __init__(self, keep: int = KEEP):
         self.keep = keep
         self._by_k: dict[int, np.ndarray] = {}
         self.newest = -1
+        self.published: int | None = None
 
-    def put(self, k: int, currents: np.ndarray) -> None:
+    def put(self, k: int, currents: np.ndarray) -> bool:
+        """Keep the answer to sample k; False (nothing kept) when k is negative or not published."""
+        if k < 0 or (self.published is not None and k > self.published):
+            return False
         self._by_k[k] = currents
         if k > self.newest:
             self.newest = k
         if len(self._by_k) > 2 * self.keep:
             floor = self.newest - self.keep
             self._by_k = {j: c for j, c in self._by_k.items() if j >= floor}
+        return True
 
     def get(self, k: int):
         return self._by_k.get(k)
@@ -69,9 +82,12 @@ class RealTimeTicks:
         self.late_ticks: list[int] = []  # the first ones, for the stats file
 
     def sent(self, k: int, now: float) -> None:
+        """Sample k was published at ``now``: its answer may come (the book's limit)."""
         i = k % KEEP
         if self._sent_k[i] != k:  # a resend keeps the first publication time
             self._sent[i], self._sent_k[i] = now, k
+        if self.book.published is None or k > self.book.published:
+            self.book.published = k
 
     def due(self, now: float) -> int:
         """How many ticks the wall clock says should have run by ``now``."""

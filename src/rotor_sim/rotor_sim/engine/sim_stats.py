@@ -16,9 +16,12 @@ class SimStats:
     Round trip: wall time from publishing sample k to receiving currents stamped k.
     Jitter: lateness of each real-time tick after its due wall time.  A *missed* period
     is one that ran more than one period late (it was caught up in a burst).
+    Refused input: ``refused`` {reason: count}, the dict the node's input gate counts in
+    (``rotor_sim.ros.input_gate``); ``too_old`` is reported as ``stale_answers`` (lateness), the
+    rest as ``dropped_messages``.  Only accepted answers reach :meth:`answered`.
     """
 
-    def __init__(self):
+    def __init__(self, refused: dict[str, int] | None = None):
         self._sent = np.full(RING, np.nan)
         self._sent_k = np.full(RING, -1, dtype=np.int64)
         self._published = np.full(RING, np.nan)  # last publication (first or resend) of each sample
@@ -27,8 +30,7 @@ class SimStats:
         self.ticks_run = 0
         self.missed = 0
         self.skipped = 0
-        self.dropped = 0
-        self.stale = 0
+        self.refused: dict[str, int] = {} if refused is None else refused
         self.answers = 0
         self._t0 = self._t_last = None  # wall times of the first and the last real-time tick
         self._first_answer = self._last_answer = None
@@ -40,7 +42,18 @@ class SimStats:
             self._sent[i], self._sent_k[i] = now, k
         self._published[i] = now
 
+    @property
+    def stale(self) -> int:
+        """Answers refused as too old (real time: lateness, not a wrong message)."""
+        return self.refused.get("too_old", 0)
+
+    @property
+    def dropped(self) -> int:
+        """Messages refused as wrong (every reason but ``too_old``)."""
+        return sum(n for r, n in self.refused.items() if r != "too_old")
+
     def answered(self, k: int, now: float) -> None:
+        """An accepted answer to sample k arrived at ``now``."""
         i = k % RING
         if self._sent_k[i] == k and np.isfinite(self._sent[i]):
             self.latencies.append(now - self._sent[i])
@@ -71,16 +84,18 @@ class SimStats:
         self.skipped += dropped
 
     def summary(self, with_samples: bool = False) -> dict:
-        lat = np.array(self.latencies) if self.latencies else np.array([np.nan])
+        lat = np.array(self.latencies)
+        p50, p99, top = (np.percentile(lat, 50), np.percentile(lat, 99), lat.max()) if lat.size else (np.nan,) * 3
         out = {
             "answers": self.answers,
             "dropped_messages": self.dropped,
             "stale_answers": self.stale,
+            "refused": dict(sorted(self.refused.items())),
             "missed_periods": self.missed,
             "skipped_periods": self.skipped,
-            "latency_p50_s": float(np.nanpercentile(lat, 50)),
-            "latency_p99_s": float(np.nanpercentile(lat, 99)),
-            "latency_max_s": float(np.nanmax(lat)),
+            "latency_p50_s": float(p50),  # NaN before any answer
+            "latency_p99_s": float(p99),
+            "latency_max_s": float(top),
         }
         if self.ticks_run > 1:
             out["ticks_run"] = self.ticks_run

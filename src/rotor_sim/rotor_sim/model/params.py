@@ -44,8 +44,12 @@ class RotorParams:
         1.75e4, "N/m", "linear stiffness asymmetry dk (k_xi,eta = k +/- dk); must be below k", 0.0, 1e10)
     cubic_stiffness_asymmetry_n_per_m3: float = _f(
         1.4e10, "N/m^3", "cubic stiffness asymmetry dk_n; must not exceed k_n", 0.0, 1e18)
-    eccentricity_m: float = _f(1.25e-4, "m", "mass eccentricity e (unbalance m e)", 0.0, 1.0)
-    spin_speed_rad_s: float = _f(410.0, "rad/s", "shaft spin speed Omega (counter-clockwise)", 0.0, 1e5)
+    eccentricity_m: float = _f(
+        1.25e-4, "m", "mass eccentricity e (unbalance m e); at most 1 cm: 20 times the default air gap and 10 times "
+        "the largest the presets and tests use (an orbit of r = e alone would rub)", 0.0, 0.01)
+    spin_speed_rad_s: float = _f(
+        410.0, "rad/s", "shaft spin speed Omega (counter-clockwise); at most 10,000 rad/s (95,000 rpm, the top of "
+        "AMB spindles; the default 50 us step still gives 12 steps per revolution there)", 0.0, 1e4)
     gravity_m_s2: float = _f(9.81, "m/s^2", "gravity normal to the shaft (0 = vertical rotor)", 0.0, 100.0)
 
 

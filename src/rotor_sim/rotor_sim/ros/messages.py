@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 from builtin_interfaces.msg import Time
@@ -10,6 +11,7 @@ from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from rotor_sim.ros.input_gate import Refused
 from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, CONTACT, DISPLACEMENT, SHAFT, VELOCITY
 
 #: Names of the four poles in /amb/coil_currents (JointState.name), in the law's order.
@@ -59,15 +61,16 @@ def currents_msg(stamp, currents) -> JointState:
 
 
 def currents_from_msg(msg: JointState) -> list[float]:
-    """The four currents of a /amb/coil_currents message, or ValueError saying what is wrong."""
+    """The four currents of a /amb/coil_currents message, or :class:`~rotor_sim.ros.input_gate.Refused`
+    (a ValueError) saying what is wrong, with its reason code (``length``, ``non_finite``, ``names``)."""
     eff = list(msg.effort)
     if len(eff) != 4:
-        raise ValueError(f"{COIL_CURRENTS}: expected 4 currents in effort (poles {', '.join(POLE_NAMES)}), "
+        raise Refused("length", f"{COIL_CURRENTS}: expected 4 currents in effort (poles {', '.join(POLE_NAMES)}), "
                          f"got {len(eff)}")
     if not all(math.isfinite(c) for c in eff):
-        raise ValueError(f"{COIL_CURRENTS}: currents must be finite, got {eff}")
+        raise Refused("non_finite", f"{COIL_CURRENTS}: currents must be finite, got {eff}")
     if msg.name and list(msg.name) != list(POLE_NAMES):
-        raise ValueError(f"{COIL_CURRENTS}: names must be {list(POLE_NAMES)} (or empty), got {list(msg.name)}")
+        raise Refused("names", f"{COIL_CURRENTS}: names must be {list(POLE_NAMES)} (or empty), got {list(msg.name)}")
     return eff
 
 
@@ -75,11 +78,18 @@ LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": Dia
           "STALE": DiagnosticStatus.STALE}
 
 
+def _text(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.9g}"
+    if isinstance(v, dict):  # e.g. refused {reason: count}
+        return json.dumps(v, sort_keys=True)
+    return str(v)
+
+
 def diagnostic(stamp, name: str, hardware_id: str, level: str, message: str, values: dict) -> DiagnosticArray:
     arr = DiagnosticArray()
     arr.header.stamp = stamp
     st = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id=hardware_id)
-    st.values = [KeyValue(key=str(k), value=(f"{v:.9g}" if isinstance(v, float) else str(v)))
-                 for k, v in values.items()]
+    st.values = [KeyValue(key=str(k), value=_text(v)) for k, v in values.items()]
     arr.status = [st]
     return arr
