@@ -9,8 +9,8 @@ import os
 import socket
 
 import pytest
-from rotor_monitor.ros_tap import RERUN_MODES
 from rotor_monitor.viz import rerun_stream
+from rotor_monitor.viz.modes import MODES as RERUN_MODES
 from support import rrd_tools
 
 T = 1_000_000
@@ -82,7 +82,7 @@ def test_chunks_follow_the_batch_length(tmp_path, mode_batch_s):
 
 def test_blueprint_and_modes():
     assert isinstance(rerun_stream.blueprint(), rerun_stream.rrb.Blueprint)
-    assert rerun_stream.MODES == RERUN_MODES
+    assert rerun_stream.MODES is RERUN_MODES  # one list, named without importing the SDK (viz/modes.py)
     assert rerun_stream.open_stream("off", C0) is None
     with pytest.raises(ValueError, match="accepted"):
         rerun_stream.open_stream("viewer", C0)

@@ -27,7 +27,8 @@ from rotor_monitor.live.growth_watch import GrowthWatch
 from rotor_monitor.live.live_classifier import ClassHistory, LiveClassifier
 from rotor_monitor.live.loop_summary import LoopSummary
 from rotor_monitor.record.topic_recorder import RECORDED_TOPICS, SampleSequence, sample_index
-from rotor_monitor.ros_tap import RERUN_MODES, Outputs
+from rotor_monitor.ros_tap import Outputs
+from rotor_monitor.viz.modes import MODES as RERUN_MODES
 
 OPTIONS = (
     Option("summary_period_s", 1.0, "s", f"wall time between {DIAGNOSTICS} summaries", 0.05, 3600.0),

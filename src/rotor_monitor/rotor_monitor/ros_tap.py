@@ -114,9 +114,6 @@ class Tap:
                 self.recorder.add_topic(topic, self.types[topic], [default_qos(self.depth)])
 
 
-RERUN_MODES = ("spawn", "connect", "save", "serve", "off")  # rerun_stream.MODES, without importing rerun
-
-
 def rerun_file_for(opt: dict) -> str:
     """The .rrd of ``save`` mode: ``rerun_file``, else ``twin.rrd`` next to the bag, else none."""
     if opt["rerun_file"]:

@@ -35,7 +35,7 @@ from rotor_monitor.cli.common import (
     run_label,
 )
 from rotor_monitor.launch.params_file import NODES, write_params_file
-from rotor_monitor.viz.rerun_stream import MODES as RERUN_MODES
+from rotor_monitor.viz.modes import MODES as RERUN_MODES
 
 BAG_DIR, RRD_FILE = "bag", "twin.rrd"
 

@@ -46,7 +46,8 @@ import numpy as np  # noqa: E402
 import rerun as rr  # noqa: E402
 import rerun.blueprint as rrb  # noqa: E402
 
-MODES = ("spawn", "connect", "save", "serve", "off")
+from rotor_monitor.viz.modes import MODES  # noqa: E402
+
 TIMELINE = "sim_time"
 APP_ID = "rotor_twin"
 POLES = ("pole_1_pos_x", "pole_2_pos_y", "pole_3_neg_x", "pole_4_neg_y")
