@@ -41,3 +41,23 @@ def test_a_bad_section_is_refused_by_name(tmp_path, nodes, needle):
     with pytest.raises(ParameterError) as err:
         cli_run.config_node_options(config(tmp_path, nodes))
     assert needle in str(err.value)
+
+
+@pytest.mark.parametrize("unbounded", [False, True])
+def test_a_run_whose_motion_went_unbounded_is_not_ok(tmp_path, unbounded):
+    """Every node exited 0, yet a rotor that ran away is never summarised as ok (exit code 1)."""
+    import json
+    import subprocess
+    import sys
+
+    from rotor_monitor.launch.supervisor import NodeProcess
+
+    (tmp_path / "sim_stats.json").write_text(json.dumps({"ticks": 10, "unbounded": unbounded}))
+    nodes = {}
+    for name in ("rotor_controller", "rotor_monitor", "rotor_sim"):
+        proc = subprocess.Popen([sys.executable, "-c", "pass"])
+        proc.wait()
+        nodes[name] = NodeProcess(name, [], tmp_path / f"{name}.log", proc)
+    s = cli_run.collect(tmp_path, nodes, 1.0, [], True, 1.0)
+    assert s["ok"] is (not unbounded)
+    assert s["not_ok_because"] == (["the motion went unbounded"] if unbounded else [])

@@ -211,7 +211,11 @@ def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bo
     codes = {n: (node.returncode if node.returncode is not None else "killed") for n, node in nodes.items()}
     failed = [n for n, node in nodes.items() if node.returncode not in (0, None) and not node.stopped_by_us]
     sim_ok = nodes["rotor_sim"].returncode == 0 and not nodes["rotor_sim"].stopped_by_us
-    return {"ok": sim_ok and not failed and not interrupted, "mode": "lockstep" if lockstep else "real time",
+    why = [reason for bad, reason in (
+        (not sim_ok, "the simulator did not finish its run"), (bool(failed), f"node(s) failed: {', '.join(failed)}"),
+        (bool(interrupted), "interrupted"), (bool(sim.get("unbounded")), "the motion went unbounded"))
+        if bad]
+    return {"ok": not why, "not_ok_because": why, "mode": "lockstep" if lockstep else "real time",
             "duration_s": duration_s, "wall_s": wall, "exit_codes": codes, "failed_nodes": failed,
             "interrupted": bool(interrupted), "simulator": sim, "monitor": mon, "out_dir": str(out)}
 
@@ -239,4 +243,6 @@ def print_summary(s: dict, out: Path) -> None:
         print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
     if s["interrupted"]:
         print("  interrupted: every node was stopped")
+    if not s["ok"]:
+        print(f"  NOT OK: {'; '.join(s['not_ok_because'])}")
     print(f"  output: {out}{os.sep}")
