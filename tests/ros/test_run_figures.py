@@ -52,7 +52,8 @@ def test_lockstep_run_figures_are_pinned(preset, tmp_path):
     assert mon["classification"]["window_counts"] == windows
     topics = mon["recording"]["topics"]
     for name in PER_SAMPLE_TOPICS:  # the simulator's topics and the controller's answers
-        assert topics[name]["received"] == SAMPLES, name
-        assert topics[name]["missing"] == 0 and topics[name]["duplicates"] == 0, name
+        t = topics[name]  # a lockstep resend of an unanswered sample is a duplicate, not another sample
+        assert (t["unique_samples"], t["first_k"], t["missing"]) == (SAMPLES, 0, 0), (name, t)
+        assert t["received"] == SAMPLES + t["duplicates"], (name, t)
     assert topics[POINCARE]["received"] == 608  # the section points the live classifier published
     assert topics[MOTION]["received"] == sum(windows.values())

@@ -44,4 +44,4 @@ def test_every_recorded_lockstep_run_starts_at_sample_zero(tmp_path):
     for i, topics in enumerate(runs):
         for name in PER_SAMPLE_TOPICS:
             t = topics[name]
-            assert (t["received"], t["first_k"], t["missing"]) == (SAMPLES, 0, 0), f"run {i}: {name}: {t}"
+            assert (t["unique_samples"], t["first_k"], t["missing"]) == (SAMPLES, 0, 0), f"run {i}: {name}: {t}"
