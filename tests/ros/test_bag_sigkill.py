@@ -84,7 +84,8 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
     # samples 0..K in order, none missing; a sample may appear twice when the lockstep simulator
     # republished it (its answer overdue by lockstep_resend_s on the loaded machine)
     disp = ks[DISPLACEMENT]
-    assert all(b in (a, a + 1) for a, b in zip(disp, disp[1:])) and disp[0] == 0, "samples 0..K, none missing"
+    breaks = [(i, a, b) for i, (a, b) in enumerate(zip(disp, disp[1:])) if b not in (a, a + 1)]
+    assert not breaks and disp[0] == 0, f"samples 0..K, none missing: starts at {disp[0]}, breaks {breaks[:5]}"
     disp = sorted(set(disp))
     assert disp[-1] >= k_safe, f"lost more than the last second: kept up to {disp[-1]}, needed {k_safe}"
     assert disp[-1] <= k_kill

@@ -154,3 +154,10 @@ def test_fast_enough_for_the_parameter_callback():
         live_refusal(p.replace(controller={"kd_as_per_m": kd}), [])
         t.append(time.perf_counter() - t0)
     assert np.median(t) < 0.06, t
+
+
+def test_a_violently_unstable_loop_is_refused_not_an_error():
+    """158 A of bias (found by the node's parameter fuzzing): the monodromy overflows float64 unless
+    it is rescaled; the check must refuse it, never raise."""
+    r = check(preset("default").replace(amb={"bias_current_a": 158.0}))
+    assert not r.stable and r.figures["spectral_radius"] > 1e100 and "unstable" in r.reasons[0]

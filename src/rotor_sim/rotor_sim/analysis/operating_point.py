@@ -249,10 +249,15 @@ def _spectral_radius(loop: Loop) -> float:
     nc = loop.nc
     if not loop.M:  # frozen phase: each phase is its own LTI loop
         return float(max(np.abs(np.linalg.eigvals(loop.maps[:, :nc, :nc])).max(axis=1)))
-    Mono = np.eye(nc)
+    Mono, log_scale = np.eye(nc), 0.0
     for F in loop.maps:
         Mono = F[:nc, :nc] @ Mono
-    return float(np.abs(np.linalg.eigvals(Mono)).max())
+        big = np.abs(Mono).max()
+        if big > 1e100:  # a violently unstable loop: rescale (eigenvalues scale with the matrix)
+            Mono, log_scale = Mono / big, log_scale + math.log(big)
+    if not np.isfinite(Mono).all():
+        return math.inf
+    return float(np.abs(np.linalg.eigvals(Mono)).max() * math.exp(min(log_scale, 700.0)))
 
 
 def orbit(loop: Loop) -> np.ndarray:

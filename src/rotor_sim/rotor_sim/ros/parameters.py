@@ -156,7 +156,11 @@ def on_set_validator(node: Node, options: Iterable[Option], current: Callable[[]
             candidate = from_flat(twin_changes, base=current()) if twin_changes else current()
         except ParameterError as exc:
             return _refuse(node, str(exc))
-        reason = apply(candidate, opt_changes)
+        try:
+            reason = apply(candidate, opt_changes)
+        except Exception as exc:  # a bug or a numeric failure must refuse the change, never kill the node
+            names = ", ".join([*twin_changes, *opt_changes]) or "the change"
+            reason = f"{names}: refused, it could not be checked ({exc.__class__.__name__}: {exc})"
         if reason:
             return _refuse(node, reason)
         return SetParametersResult(successful=True)
