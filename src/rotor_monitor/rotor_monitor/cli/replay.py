@@ -13,6 +13,8 @@ to match too).  At the end it waits until every subscriber has acknowledged ever
 from __future__ import annotations
 
 import argparse
+import signal
+import threading
 import time
 from pathlib import Path
 
@@ -53,6 +55,15 @@ def _select(bag: Path, topics: list[str] | None) -> dict[str, str]:
     return types
 
 
+def _interrupt_on(*signals) -> dict:
+    """SIGINT (and SIGTERM) end a replay cleanly, also when the process inherited SIGINT ignored (a
+    background job of a shell, a CI runner): as the nodes do, the replay sets its handlers itself.
+    Returns the handlers it replaced (restored when the replay ends)."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {sig: signal.signal(sig, signal.default_int_handler) for sig in signals}
+
+
 def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, loop: bool = False,
            wait_s: float = 5.0, domain_id: int | None = None, qos_depth: int = 1000, quiet: bool = False) -> dict:
     """Replay ``bag``; returns ``{"published": {topic: n}, "wall_s": s, "loops": n}``."""
@@ -69,6 +80,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
     from rotor_monitor.record.topic_recorder import stamp_ns
     from rotor_monitor.ros_tap import message_class
 
+    old_handlers = _interrupt_on(signal.SIGINT, signal.SIGTERM)
     ctx = Context()
     kw = {"domain_id": domain_id} if domain_id is not None else {}
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO, **kw)
@@ -121,6 +133,8 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
             pub.wait_for_all_acked(Duration(seconds=5.0))
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+        for sig, handler in old_handlers.items():
+            signal.signal(sig, handler)
     out = {"published": published, "wall_s": time.monotonic() - t_start, "loops": loops}
     if not quiet:
         total = sum(published.values())
