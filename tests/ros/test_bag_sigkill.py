@@ -25,6 +25,7 @@ from support import rrd_tools
 from support.ros_harness import CONTROLLER, MONITOR, SIM
 
 pytestmark = pytest.mark.ros
+IN_FLIGHT = 50  # samples one reader of a topic may be ahead of another at any moment
 
 
 def monitor_reached(rec) -> float:
@@ -42,7 +43,10 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
     params = ros.nodes.params(p, {
         SIM: {"lockstep": True, "duration_s": 120.0, "wait_subscribers": 2},  # controller, monitor
         MONITOR: {"record_dir": str(bag), "rerun": "off", "record_flush_s": 0.5, "summary_period_s": 0.2}})
-    rec = ros.recorder({DISPLACEMENT: PointStamped, DIAGNOSTICS: DiagnosticArray})
+    rec = ros.recorder({DIAGNOSTICS: DiagnosticArray})
+    # the samples on a participant of their own: a recorder that also takes /diagnostics falls seconds
+    # behind the 1 kHz stream on a loaded machine (tests/ros/test_twin_sim_restart.py measured it)
+    samples = ros.recorder({DISPLACEMENT: PointStamped})
     ros.nodes.start(MONITOR, params)
     niced = ["nice", "-n", "10"]  # the lockstep loop: the monitor gets the CPU first
     ros.nodes.start(CONTROLLER, params, prefix=niced)
@@ -56,7 +60,7 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
     k_safe = int(monitor_reached(rec) * 1e9 // T)
     time.sleep(1.0)
     ros.nodes.kill(MONITOR, signal.SIGKILL)
-    k_kill = max(ns_from_stamp(m.header.stamp) for m in rec.get(DISPLACEMENT)) // T
+    k_kill = max(ns_from_stamp(m.header.stamp) for m in samples.get(DISPLACEMENT)) // T
     ros.nodes.stop_all()
 
     # the directory is a bag tools recognise: metadata.yaml from the open, the MCAP file
@@ -88,7 +92,9 @@ def test_sigkill_leaves_a_recoverable_bag(ros):
     assert not breaks and disp[0] == 0, f"samples 0..K, none missing: starts at {disp[0]}, breaks {breaks[:5]}"
     disp = sorted(set(disp))
     assert disp[-1] >= k_safe, f"lost more than the last second: kept up to {disp[-1]}, needed {k_safe}"
-    assert disp[-1] <= k_kill
+    # nothing published after the kill: the monitor and this test's reader take the same samples, and
+    # at the kill either may be ahead by the samples in flight (at most a DDS burst: 50 periods)
+    assert disp[-1] <= k_kill + IN_FLIGHT, (disp[-1], k_kill)
     for topic in (CLOCK, VELOCITY, SHAFT, CONTACT):
         assert sorted(set(ks[topic]))[: k_safe + 1] == list(range(k_safe + 1)), topic
     assert sum(len(v) for v in ks.values()) == rep.messages
