@@ -58,11 +58,13 @@ def spectral_radius(p, total_delay):
 
 
 def start_loop(ros, params, relay_overrides=None):
-    """Controller (output remapped to the relay's input), relay, monitor, simulator."""
+    """Controller (output remapped to the relay's input), relay, monitor, simulator; the relay is an
+    expected publisher of the answers (not a foreign one: the publisher watch, docs/DEPLOYMENT.md)."""
+    relayed = {"expected_controllers": "rotor_controller,fault_relay"}
     ros.nodes.start(CONTROLLER, params, ros_args=["-r", f"{COIL_CURRENTS}:={COIL_CURRENTS_RAW}"])
     ros.nodes.start_argv("relay", node_argv("rotor_controller.fault_relay", [params], relay_overrides))
-    ros.nodes.start(MONITOR, params)
-    ros.nodes.start(SIM, params)
+    ros.nodes.start(MONITOR, params, overrides=relayed)
+    ros.nodes.start(SIM, params, overrides=relayed)
 
 
 def growth_fit(rho, lo, hi, block=BLOCK):

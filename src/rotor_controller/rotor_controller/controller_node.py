@@ -20,7 +20,7 @@ from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp, peri
 from rotor_sim.ros.node_main import run_node
 from rotor_sim.ros.parameters import Option
 from rotor_sim.ros.stamp_join import StampJoin
-from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, VELOCITY, qos_profile
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, TOPICS, VELOCITY, qos_profile
 from rotor_sim.ros.twin_node import TwinNode
 from sensor_msgs.msg import JointState
 
@@ -49,6 +49,7 @@ OPTIONS = (
 )
 LIVE = frozenset({"controller.mode", "controller.kp_a_per_m", "controller.kd_as_per_m", "amb.bias_current_a"})
 PENDING_MAX = 1000  # samples kept while waiting for their displacement or velocity
+HELD_MAX = 1000  # answers held back at most while the readers of the answers match (the newest kept)
 
 
 class ControllerNode(TwinNode):
@@ -63,8 +64,9 @@ class ControllerNode(TwinNode):
                         for _ in range(2)]
         self.join = StampJoin(("displacement", "velocity"), PENDING_MAX)  # measured mode: by stamp
         self.answered = 0
-        self.held_back = 0  # samples not answered while the expected readers of the answers had not matched
-        self.readers_ready = False
+        self.held_back = 0  # answers held while the expected readers of the answers had not matched
+        self.held: list = []  # those answers, sent in order once the readers have matched
+        self.readers_ready = self.opt["wait_answer_readers"] == 0
         self.warn = KindThrottle(self.get_logger())
         # the gate of both input topics (rotor_sim/ros/input_gate.py); its bounds come from parameters
         # no node changes while running (air gap, shaft, contact, mass)
@@ -73,9 +75,12 @@ class ControllerNode(TwinNode):
         qos = qos_profile(self.opt["qos_depth"])
         out_qos = qos_profile(self.opt["output_qos_depth"])
         self.pub = self.create_publisher(JointState, COIL_CURRENTS, out_qos)
+        self.held_timer = None if self.readers_ready else self.create_timer(0.01, self.release_held)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, out_qos)
         self.create_subscription(PointStamped, DISPLACEMENT, self.on_displacement, qos)
         self.create_subscription(Vector3Stamped, VELOCITY, self.on_velocity, qos)
+        # a second publisher of the samples (reported; the gate still checks what each sample says)
+        self.watch_publishers({t: TOPICS[t].publishers for t in (DISPLACEMENT, VELOCITY)}, self.pub_diag)
         self.resets = 0
         self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], self._input_topics, self.new_run,
                                  lambda: {"resets": self.resets})
@@ -133,15 +138,28 @@ class ControllerNode(TwinNode):
         return "pending samples dropped"
 
     def answer(self, stamp, x, y, vx, vy):
+        msg = currents_msg(stamp, pole_currents((x, y, vx, vy), self.G))
         if not self.readers_ready:
-            # an answer published before a reader matched never reaches it (volatile QoS): hold back until
-            # the readers the run expects have matched (the simulator resends an unanswered sample)
-            if self.pub.get_subscription_count() < self.opt["wait_answer_readers"]:
-                self.held_back += 1
-                return
-            self.readers_ready = True
-        self.pub.publish(currents_msg(stamp, pole_currents((x, y, vx, vy), self.G)))
+            # an answer published before a reader matched never reaches it (volatile QoS): hold it back
+            # until the readers the run expects have matched, then send the held answers in order
+            self.held.append(msg)
+            del self.held[:-HELD_MAX]
+            self.held_back += 1
+            self.release_held()
+            return
+        self.pub.publish(msg)
         self.answered += 1
+
+    def release_held(self):
+        """Send the held answers once the expected readers have matched (also from a 10 ms timer)."""
+        if self.readers_ready or self.pub.get_subscription_count() < self.opt["wait_answer_readers"]:
+            return
+        self.readers_ready = True
+        self.destroy_timer(self.held_timer)
+        for msg in self.held:
+            self.pub.publish(msg)
+            self.answered += 1
+        self.held.clear()
 
     def apply_changes(self, candidate, opts):
         old, new = self.params.flat(), candidate.flat()

@@ -18,8 +18,20 @@ from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
 from rotor_sim.ros.node_main import run_node
 from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.publisher_watch import names
 from rotor_sim.ros.stamp_join import StampJoin
-from rotor_sim.ros.topics import DIAGNOSTICS, DISPLACEMENT, MOTION, POINCARE, SHAFT, VELOCITY, qos_profile
+from rotor_sim.ros.topics import (
+    COIL_CURRENTS,
+    DIAGNOSTICS,
+    DISPLACEMENT,
+    MOTION,
+    PER_SAMPLE_TOPICS,
+    POINCARE,
+    SHAFT,
+    TOPICS,
+    VELOCITY,
+    qos_profile,
+)
 from rotor_sim.ros.twin_node import TwinNode
 from sensor_msgs.msg import JointState
 
@@ -63,6 +75,9 @@ OPTIONS = (
            "r/c0)", 1, 100000),
     Option("growth_window_blocks", 10, "1", "growth watch: blocks in the window the growth rate is fitted over",
            4, 10000),
+    Option("expected_controllers", "rotor_controller", "", f"node names (comma-separated) accepted as publishers of "
+           f"{COIL_CURRENTS}, as the simulator's option; any other publisher of a per-sample topic than the "
+           "topic table's is reported as foreign"),
     Option("nice", 0, "1", "raise this process's nice value at start: the monitor only observes the loop, so "
            "the simulator and the controller keep the CPU they need (rotor-twin run: 10)", 0, 19),
 )
@@ -98,6 +113,16 @@ class MonitorNode(TwinNode):
             self.pub_poincare = self.create_publisher(PointStamped, POINCARE, qos)
             self.outputs.create_subscription(JointState, SHAFT, self.on_shaft, qos)
         self.create_timer(0.1, self.input.check)
+        ctrl = names(self.opt["expected_controllers"])
+        self.watch_publishers({t: (*TOPICS[t].publishers, *(ctrl if t == COIL_CURRENTS else ()))
+                               for t in sorted(PER_SAMPLE_TOPICS)}, self.pub_diag, on_change=self.foreign_changed)
+
+    def foreign_changed(self, changes) -> None:
+        """A foreign publisher appeared or left: the recorder marks what it receives meanwhile."""
+        if self.outputs.recorder is not None:
+            for c in changes:
+                self.outputs.recorder.foreign(c.publisher.topic, c.publisher.as_dict(),
+                                              self.publisher_watch.foreign_present(c.publisher.topic))
 
     def on_displacement(self, msg: PointStamped):
         """One sample.  A refused one (not finite, beyond ``MAX_RHO`` air gaps, or a stamp that cannot
@@ -242,7 +267,8 @@ class MonitorNode(TwinNode):
             with open(self.opt["summary_file"], "w") as fh:
                 cls = self.history.summary() if self.opt["classify"] else None
                 json.dump({**self.summary.totals(), "unindexed_stamps": self.stamps.unindexed_counts(),
-                           "classification": cls, "recording": recording}, fh, indent=2, default=str)
+                           "classification": cls, "recording": recording,
+                           "foreign_publishers": self.publisher_watch.summary()}, fh, indent=2, default=str)
 
 
 def main(args=None):

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
+from rotor_sim.ros.publisher_watch import full_name, gid_hex
 from rotor_sim.ros.topics import COIL_CURRENTS, CONTACT, qos_profile
 from rotor_sim.ros.topics import msg_class as message_class  # re-exported: replay, to-rerun and bench use it
 
@@ -73,9 +74,14 @@ class Tap:
                                                          raw=True)
         return True
 
-    def _offered(self, topic: str) -> list[dict]:
+    def _offered(self, topic: str) -> tuple[list[dict], list[dict]]:
+        """The QoS profiles and the publishers (node, GID, foreign to the node's publisher watch) offering ``topic``."""
         infos = self.node.get_publishers_info_by_topic(topic)
-        return [qos_dict(i.qos_profile) for i in infos] or [default_qos(self.depth)]
+        watch = getattr(self.node, "publisher_watch", None)
+        pubs = [{"node": full_name(i.node_name, i.node_namespace), "gid": gid_hex(i.endpoint_gid),
+                 "foreign": bool(watch is not None and topic in watch.topics
+                                 and not watch.is_expected(topic, i.node_name, i.node_namespace))} for i in infos]
+        return [qos_dict(i.qos_profile) for i in infos] or [default_qos(self.depth)], pubs
 
     def _on(self, topic: str, data: bytes) -> None:
         recv_ns = time.time_ns()
@@ -84,7 +90,7 @@ class Tap:
             try:
                 if topic not in self.started:
                     self.started.add(topic)
-                    rec.add_topic(topic, self.types[topic], self._offered(topic))
+                    rec.add_topic(topic, self.types[topic], *self._offered(topic))
                 rec.on_message(topic, data, recv_ns)
             except OSError as exc:  # e.g. the disk is full: stop recording, keep monitoring
                 self.node.get_logger().error(f"recording stopped: {exc}")

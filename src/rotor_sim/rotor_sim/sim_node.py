@@ -29,7 +29,18 @@ from rotor_sim.ros.input_gate import CurrentsGate, Refused
 from rotor_sim.ros.log_throttle import KindThrottle
 from rotor_sim.ros.messages import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, CONTACT, DIAGNOSTICS, DISPLACEMENT, SHAFT, VELOCITY, qos_profile
+from rotor_sim.ros.publisher_watch import names
+from rotor_sim.ros.topics import (
+    CLOCK,
+    COIL_CURRENTS,
+    CONTACT,
+    DIAGNOSTICS,
+    DISPLACEMENT,
+    SHAFT,
+    TOPICS,
+    VELOCITY,
+    qos_profile,
+)
 from rotor_sim.ros.twin_node import TwinNode
 from rotor_sim.sim_options import LIVE, OPTIONS
 
@@ -70,6 +81,13 @@ class SimNode(TwinNode):
         self.sample_pubs = ((self.pub_clock, CLOCK), (self.pub_disp, DISPLACEMENT), (self.pub_vel, VELOCITY),
                             (self.pub_shaft, SHAFT), (self.pub_contact, CONTACT))
         self.create_subscription(JointState, COIL_CURRENTS, self.on_currents, qos)
+        # who publishes the answers: a foreign publisher is reported; `strict` refuses answers meanwhile
+        self.strict = self.opt["input_policy"] == "strict"
+        self.watch_publishers({COIL_CURRENTS: (*TOPICS[COIL_CURRENTS].publishers,
+                                               *names(self.opt["expected_controllers"]))}, self.pub_diag,
+                              extra_values=lambda: {"input_policy": self.opt["input_policy"],
+                                                    "refused": self.gate.refused.get("foreign_publisher", 0)})
+        self.release_polled = 0.0  # wall time of the last fresh graph poll before releasing the fail-safe
         self.started = False  # sample 0 sent (once the peers are there)
         self.create_timer(0.02, self.resend)
         if not self.opt["lockstep"]:
@@ -117,6 +135,11 @@ class SimNode(TwinNode):
             self.gate.count(exc.reason, str(exc))
             self.warn.warn(exc.reason, f"dropped: {exc}")
             return
+        if self.strict and self.publisher_watch.foreign_present(COIL_CURRENTS):
+            self.gate.count("foreign_publisher", f"a foreign publisher is on {COIL_CURRENTS}")
+            self.warn.warn("foreign_publisher", f"dropped: {COIL_CURRENTS}: refused (input_policy strict): "
+                           + "; ".join(f.describe() for f in self.publisher_watch.present()))
+            return
         stamp_ns = ns_from_stamp(msg.header.stamp)
         realtime = not self.opt["lockstep"]
         # real time, once the clock runs: answers older than max_answer_age_periods are stale; lockstep:
@@ -130,7 +153,7 @@ class SimNode(TwinNode):
         k_ans = stamp_ns // self.period_ns
         self.stats.answered(k_ans, time.perf_counter())
         self.since_current = 0
-        if self.failsafe_on:
+        if self.failsafe_on and self.may_release():
             self.failsafe_on = False
             self.get_logger().info("watchdog: coil currents resumed, failsafe released")
             self.publish_diagnostics()
@@ -147,6 +170,19 @@ class SimNode(TwinNode):
             self.ticks.wall0 = time.perf_counter()  # the loop is closed: start the real-time clock
         else:
             self.run_due_ticks()  # a tick may be waiting for this answer
+
+    def may_release(self) -> bool:
+        """The fail-safe is released only while the graph, polled afresh (at most every 50 ms), shows an
+        expected controller on the answers' topic and no other publisher, not even one not yet described."""
+        now = time.monotonic()
+        if now - self.release_polled >= 0.05:
+            self.release_polled = now
+            self.poll_publishers()
+        if self.publisher_watch.trusted(COIL_CURRENTS):
+            return True
+        self.warn.warn("failsafe_held", f"watchdog: failsafe held: {COIL_CURRENTS} has no expected controller "
+                       f"({self.opt['expected_controllers']}) alone on the graph")
+        return False
 
     def on_timer(self):
         if self.ticks.wall0 is not None:
@@ -258,7 +294,8 @@ class SimNode(TwinNode):
             doc = {"ticks": self.engine.k, "rho_max": self.engine.rho_max, "unbounded": self.engine.unbounded,
                    "rub_periods": self.engine.rub_periods, "late_answers": self.ticks.late_answers,
                    "failsafe_engaged": self.failsafe_engaged, "superseded_answers": self.ticks.superseded,
-                   "late_ticks": self.ticks.late_ticks, **self.stats.summary(with_samples=True)}
+                   "late_ticks": self.ticks.late_ticks, "input_policy": self.opt["input_policy"],
+                   "foreign_publishers": self.publisher_watch.summary(), **self.stats.summary(with_samples=True)}
             with open(path, "w") as fh:
                 json.dump(doc, fh)
 

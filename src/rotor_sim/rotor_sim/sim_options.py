@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from rotor_sim.engine.sim_engine import FAILSAFES
 from rotor_sim.ros.parameters import Option
-from rotor_sim.ros.topics import COIL_CURRENTS, DISPLACEMENT, VELOCITY
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, VELOCITY
 
 OPTIONS = (
     Option("lockstep", False, "", "wait for the controller's answer to each sample (deterministic)"),
@@ -48,6 +48,13 @@ OPTIONS = (
     Option("wait_answer_readers", 0, "1", f"also wait until this many nodes subscribe to {COIL_CURRENTS} (this "
            "simulator counts: 2 with a recording monitor, so that the bag holds the first answers too) and all but "
            "this one have matched every per-sample topic of the simulator", 0, 100),
+    Option("input_policy", "permissive", "", f"strict: refuse every {COIL_CURRENTS} answer (refused "
+           "foreign_publisher; the watchdog then applies the fail-safe, lockstep stalls) while a publisher whose "
+           "node is not one of expected_controllers is on that topic; permissive: report it only (ERROR on "
+           f"{DIAGNOSTICS} either way; rotor-twin run: strict)", choices=("strict", "permissive")),
+    Option("expected_controllers", "rotor_controller", "", f"the node names (comma-separated; a name with / is "
+           f"matched with its namespace) accepted as publishers of {COIL_CURRENTS}: another one is a foreign "
+           "publisher.  Releasing the fail-safe needs one of these on the graph and no other"),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )
 LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})

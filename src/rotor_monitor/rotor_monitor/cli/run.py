@@ -38,6 +38,7 @@ from rotor_monitor.launch.params_file import NODES, write_params_file
 from rotor_monitor.viz.modes import MODES as RERUN_MODES
 
 BAG_DIR, RRD_FILE = "bag", "twin.rrd"
+INPUT_POLICIES = ("strict", "permissive")  # the simulator's input_policy
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -61,6 +62,10 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rerun", choices=RERUN_MODES, default="save",
                         help="stream to Rerun: save OUT/twin.rrd (default), serve on 127.0.0.1:9876, connect to a "
                              "viewer, spawn one, or off")
+    parser.add_argument("--input-policy", choices=INPUT_POLICIES, default="strict",
+                        help="strict (default): the simulator refuses the answers while a publisher other than the "
+                             "expected controller is on the answers' topic (the run is then not ok); permissive: "
+                             "report it only (docs/DEPLOYMENT.md)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{run_label(args)}"
     return run_twin(p, source, args.duration, args.lockstep, out, args.real_time_factor, args.run_up,
                     args.allow_unstable, args.domain_id, record=not args.no_record, rerun=args.rerun,
-                    config=args.config)
+                    config=args.config, input_policy=args.input_policy)
 
 
 def prepare_out_dir(out: Path) -> Path:
@@ -89,11 +94,12 @@ def prepare_out_dir(out: Path) -> Path:
 
 
 def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_up_s: float,
-                 record: bool = True, rerun: str = "save") -> dict:
+                 record: bool = True, rerun: str = "save", input_policy: str = "strict") -> dict:
     monitor = {"summary_file": str(out / "monitor_summary.json"), "rerun": rerun,
                "rerun_file": str(out / RRD_FILE) if rerun == "save" else "", "nice": 0 if lockstep else 10}
     sim = {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
-           "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json")}
+           "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json"),
+           "input_policy": input_policy}
     nodes = {"rotor_sim": sim, "rotor_monitor": monitor}
     if record:
         monitor["record_dir"] = str(out / BAG_DIR)
@@ -157,7 +163,7 @@ def merged_node_options(from_file: dict, from_flags: dict) -> dict:
 def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out: Path, rtf: float = 1.0,
              run_up_s: float = 0.0, allow_unstable: bool = False, domain_id: int | None = None,
              timeout_s: float | None = None, record: bool = True, rerun: str = "save",
-             config: str | Path | None = None) -> int:
+             config: str | Path | None = None, input_policy: str = "strict") -> int:
     report = stability(p)
     if not report.stable and not allow_unstable:
         raise ParameterError("the linearised loop is unstable: " + "; ".join(report.reasons)
@@ -165,7 +171,8 @@ def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out:
     out = prepare_out_dir(out)
     check_outputs_free(out, record, rerun)
     options = merged_node_options(config_node_options(config),
-                                  node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun))
+                                  node_options(out, duration_s, lockstep, rtf, run_up_s, record, rerun,
+                                               input_policy))
     params_file = write_params_file(out / "params.yaml", p, options, source)
     from rotor_monitor.launch.supervisor import NodeProcess, Supervisor, isolated_env, node_argv
 
@@ -211,13 +218,29 @@ def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bo
     codes = {n: (node.returncode if node.returncode is not None else "killed") for n, node in nodes.items()}
     failed = [n for n, node in nodes.items() if node.returncode not in (0, None) and not node.stopped_by_us]
     sim_ok = nodes["rotor_sim"].returncode == 0 and not nodes["rotor_sim"].stopped_by_us
+    foreign = foreign_publishers(sim, mon)
+    refused_foreign = int((sim.get("refused") or {}).get("foreign_publisher", 0))
     why = [reason for bad, reason in (
         (not sim_ok, "the simulator did not finish its run"), (bool(failed), f"node(s) failed: {', '.join(failed)}"),
-        (bool(interrupted), "interrupted"), (bool(sim.get("unbounded")), "the motion went unbounded"))
+        (bool(interrupted), "interrupted"), (bool(sim.get("unbounded")), "the motion went unbounded"),
+        (refused_foreign > 0, f"the simulator refused {refused_foreign} answers for a foreign publisher"))
         if bad]
     return {"ok": not why, "not_ok_because": why, "mode": "lockstep" if lockstep else "real time",
             "duration_s": duration_s, "wall_s": wall, "exit_codes": codes, "failed_nodes": failed,
-            "interrupted": bool(interrupted), "simulator": sim, "monitor": mon, "out_dir": str(out)}
+            "interrupted": bool(interrupted), "foreign_publishers": foreign, "simulator": sim, "monitor": mon,
+            "out_dir": str(out)}
+
+
+def foreign_publishers(sim: dict, mon: dict) -> list[dict]:
+    """The foreign publishers the simulator and the monitor saw (topic, node, GID, first seen, seen by), once each."""
+    out: dict[tuple, dict] = {}
+    for who, doc in (("rotor_sim", sim), ("rotor_monitor", mon)):
+        for f in doc.get("foreign_publishers") or []:
+            key = (f.get("topic"), f.get("gid"))
+            entry = out.setdefault(key, {k: f.get(k) for k in ("topic", "node", "gid", "first_seen")} | {"seen_by": []})
+            entry["seen_by"].append(who)
+            entry["first_seen"] = min(entry["first_seen"], f.get("first_seen", entry["first_seen"]))
+    return list(out.values())
 
 
 def print_summary(s: dict, out: Path) -> None:
@@ -239,6 +262,8 @@ def print_summary(s: dict, out: Path) -> None:
     if rec.get("bag"):
         gaps = ", ".join(f"{t} {n}" for t, n in rec.get("missing", {}).items() if n) or "none"
         print(f"  recorded {rec.get('received')} messages to {rec['bag']}; missing samples: {gaps}")
+    for f in s.get("foreign_publishers", []):
+        print(f"  FOREIGN PUBLISHER: {f['node']} (GID {f['gid']}) on {f['topic']}, seen by {', '.join(f['seen_by'])}")
     for name in s["failed_nodes"]:
         print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
     if s["interrupted"]:

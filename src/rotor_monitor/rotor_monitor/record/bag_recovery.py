@@ -259,7 +259,9 @@ def recover_bag(bag: str | Path, out: str | Path | None = None, compression: str
                         qos = []
                     writer.add_topic(ch.topic, schema.name if schema else "", qos if isinstance(qos, list) else [],
                                      definition=schema.data.decode() if schema else "",
-                                     type_hash=ch.metadata.get("topic_type_hash", ""))
+                                     type_hash=ch.metadata.get("topic_type_hash", ""),
+                                     extra_metadata={k: v for k, v in ch.metadata.items()
+                                                     if k not in ("offered_qos_profiles", "topic_type_hash")})
                 writer.write(ch.topic, msg.data, msg.log_time, msg.publish_time)
             scans.append(rep)
     finally:

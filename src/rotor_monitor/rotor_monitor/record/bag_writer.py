@@ -219,8 +219,10 @@ class BagWriter:
 
     # -- topics and messages --------------------------------------------------------------
     def add_topic(self, name: str, msg_type: str, qos_profiles: list[dict] | None = None,
-                  definition: str | None = None, type_hash: str | None = None) -> str:
-        """Register a topic (once; later calls are ignored) and return its name."""
+                  definition: str | None = None, type_hash: str | None = None,
+                  extra_metadata: Mapping[str, str] | None = None) -> str:
+        """Register a topic (once; later calls are ignored) and return its name; ``extra_metadata``
+        goes into the channel's metadata besides rosbag2's keys (the twin's ``rotor_twin.publishers``)."""
         if name in self.topics:
             return name
         if definition is None:
@@ -233,7 +235,8 @@ class BagWriter:
             schema_id = self._mcap.register_schema(msg_type, "ros2msg", definition.encode())
             self._schemas[msg_type] = schema_id
         channel_id = self._mcap.register_channel(name, "cdr", schema_id, {
-            "offered_qos_profiles": emit_yaml(qos) if qos else "[]\n", "topic_type_hash": type_hash})
+            "offered_qos_profiles": emit_yaml(qos) if qos else "[]\n", "topic_type_hash": type_hash,
+            **{str(k): str(v) for k, v in (extra_metadata or {}).items()}})
         self.topics[name] = _Topic(name, msg_type, channel_id, qos, type_hash)
         return name
 

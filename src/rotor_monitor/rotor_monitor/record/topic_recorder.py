@@ -7,6 +7,10 @@ arrived on a topic is a message lost (or, on /amb/coil_currents, a sample the co
 not answer); the newest k arriving again is a lockstep resend.  A stamp that cannot be indexed
 (negative, off the grid, implausibly far ahead, an old one replayed) is written to the bag like
 any other message but set aside from the counts (:class:`SampleSequence`, docs/RECORDING.md).
+A foreign publisher the monitor's publisher watch reports (:meth:`TopicRecorder.foreign`) is
+listed per topic in the summary (``foreign_publishers``: node and GID), with the messages received
+on the topic while one was present (``received_while_foreign``): a message carries no sender, so
+these are the messages that may be foreign.  The summary goes into the bag (``rotor_twin.recording``).
 """
 
 from __future__ import annotations
@@ -22,12 +26,14 @@ from rotor_sim.ros.topics import MONITOR_TOPICS, PER_SAMPLE_TOPICS, TWIN_TOPICS
 from rotor_monitor.record import msg_defs
 from rotor_monitor.record.bag_writer import BagWriter
 
-__all__ = ["MONITOR_TOPICS", "PER_SAMPLE_TOPICS", "RECORDED_TOPICS", "TWIN_TOPICS", "SampleSequence", "TopicRecorder",
-           "Verdict", "sample_index", "stamp_ns", "twin_bag_writer"]
+__all__ = ["MONITOR_TOPICS", "PER_SAMPLE_TOPICS", "PUBLISHERS_KEY", "RECORDED_TOPICS", "TWIN_TOPICS", "SampleSequence",
+           "TopicRecorder", "Verdict", "sample_index", "stamp_ns", "twin_bag_writer"]
 
 #: The topics the monitor records by default, with their types: the closed loop's (TWIN_TOPICS)
 #: and its own (MONITOR_TOPICS), from the topic table (docs/TOPICS.md).
 RECORDED_TOPICS = {**TWIN_TOPICS, **MONITOR_TOPICS}
+#: the channel metadata key of the publishers offering a topic when its channel opened (JSON list)
+PUBLISHERS_KEY = "rotor_twin.publishers"
 
 
 def stamp_ns(data: bytes) -> int:
@@ -237,8 +243,23 @@ class TopicRecorder:
         self.bytes: dict[str, int] = {}
         self.sequences: dict[str, SampleSequence] = {}
         self.bad = 0
+        self.foreign_pubs: dict[str, dict[str, dict]] = {}  # topic -> GID -> publisher (node, gid, first_seen...)
+        self.foreign_now: set[str] = set()  # topics with a foreign publisher present
+        self.while_foreign: dict[str, int] = {}
 
-    def add_topic(self, topic: str, msg_type: str, qos_profiles: list[dict] | None = None) -> None:
+    def foreign(self, topic: str, publisher: Mapping, present_now: bool) -> None:
+        """A foreign publisher of ``topic`` appeared or left (``publisher``: at least ``gid``);
+        ``present_now``: whether one is on the topic after this change."""
+        self.foreign_pubs.setdefault(topic, {})[str(publisher["gid"])] = dict(publisher)
+        if present_now:
+            self.foreign_now.add(topic)
+        else:
+            self.foreign_now.discard(topic)
+
+    def add_topic(self, topic: str, msg_type: str, qos_profiles: list[dict] | None = None,
+                  publishers: list[dict] | None = None) -> None:
+        """Register ``topic``; ``publishers`` (node, GID, foreign) offered it when its channel opened: they go
+        into the channel's metadata as ``rotor_twin.publishers`` (JSON)."""
         if topic in self.types:
             return
         self.types[topic] = msg_type
@@ -248,12 +269,15 @@ class TopicRecorder:
         if topic in self.periodic and self.stamped[topic]:
             self.sequences[topic] = SampleSequence(self.period_ns)
         if self.writer is not None:
-            self.writer.add_topic(topic, msg_type, qos_profiles)
+            extra = {PUBLISHERS_KEY: json.dumps(publishers, separators=(",", ":"))} if publishers is not None else None
+            self.writer.add_topic(topic, msg_type, qos_profiles, extra_metadata=extra)
 
     def on_message(self, topic: str, data: bytes, recv_ns: int) -> None:
         """One serialized message received at ``recv_ns`` (wall clock, ns since the epoch)."""
         self.received[topic] += 1
         self.bytes[topic] += len(data)
+        if topic in self.foreign_now:
+            self.while_foreign[topic] = self.while_foreign.get(topic, 0) + 1
         stamp = None
         if self.stamped[topic]:
             try:
@@ -288,12 +312,18 @@ class TopicRecorder:
                 entry["behind_newest"] = None if seq.last_k is None or newest is None else newest - seq.last_k
             if self.writer is not None and self.writer.replaced.get(t):
                 entry["publish_time_replaced"] = self.writer.replaced[t]
+            if t in self.foreign_pubs:
+                entry["foreign_publishers"] = list(self.foreign_pubs[t].values())
+                entry["received_while_foreign"] = self.while_foreign.get(t, 0)
             topics[t] = entry
         drops = {t: s.missing for t, s in self.sequences.items()}
         aside = {t: e["unindexed"] for t, e in topics.items() if e.get("unindexed")}
         out = {"topics": topics, "received": sum(self.received.values()), "missing": drops,
                "missing_total": sum(drops.values()), "newest_k": newest, "unparsable_stamps": self.bad,
-               "unindexed": aside, "unindexed_total": sum(sum(a.values()) for a in aside.values())}
+               "unindexed": aside, "unindexed_total": sum(sum(a.values()) for a in aside.values()),
+               "foreign_publishers": {t: list(p.values()) for t, p in self.foreign_pubs.items()},
+               "foreign_publishers_total": sum(len(p) for p in self.foreign_pubs.values()),
+               "received_while_foreign": dict(self.while_foreign)}
         if self.writer is not None:
             out["bag"] = str(self.writer.path)
             out["chunks"] = self.writer.chunks_flushed
@@ -312,6 +342,9 @@ class TopicRecorder:
                 f"{', '.join(parts) if parts else 'none'}; duplicates {dup}"
                 + (f"; {runs} runs of the simulator (it restarted)" if runs > 1 else "")
                 + (f"; kept in the bag but not indexed: {', '.join(aside)}" if aside else "")
+                + (f"; foreign publishers: {s['foreign_publishers_total']} "
+                   f"({', '.join(f'{t} {len(p)}' for t, p in s['foreign_publishers'].items())})"
+                   if s["foreign_publishers_total"] else "")
                 + (f"; ending short of sample {s['newest_k']}: {', '.join(behind)}" if behind else ""))
 
     def close(self, extra: Mapping[str, str] | None = None) -> None:

@@ -24,6 +24,8 @@ Reasons (:data:`REASONS`):
   when ``amb.saturate``).
 * ``displacement_range``, ``velocity_range``: see :func:`displacement_bound_m` and
   :func:`velocity_bound_m_s`.
+* ``foreign_publisher``: the simulator with ``input_policy: strict``: an answer that arrived while
+  a publisher other than the expected controllers was on /amb/coil_currents (:mod:`.publisher_watch`).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from __future__ import annotations
 import math
 
 REASONS = ("length", "names", "non_finite", "negative_stamp", "off_grid", "ahead", "too_old", "current_range",
-           "displacement_range", "velocity_range")
+           "displacement_range", "velocity_range", "foreign_publisher")
 #: refusals that are the loop's own lateness, not a wrong message (not counted as dropped)
 BENIGN = frozenset({"too_old"})
 

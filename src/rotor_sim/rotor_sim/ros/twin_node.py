@@ -6,17 +6,24 @@ of a twin parameter outside ``LIVE`` or of an option that is not ``live`` is ref
 the rest goes to :meth:`TwinNode.apply_changes`) and the timer of
 :meth:`TwinNode.publish_diagnostics`.  :func:`~rotor_sim.ros.node_main.run_node` spins a node
 until :attr:`TwinNode.finished` is done and calls :meth:`TwinNode.on_exit` on the way out.
+:meth:`TwinNode.watch_publishers` follows who publishes the topics a node reads
+(:mod:`.publisher_watch`) and reports a foreign publisher on /diagnostics.
 """
 
 from __future__ import annotations
 
+import json
+import time
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, ClassVar
 
 from rclpy.node import Node
 from rclpy.task import Future
 
 from rotor_sim.model.params import TwinParams
+from rotor_sim.ros.messages import diagnostic
 from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.publisher_watch import Change, PublisherWatch, gid_hex
 
 
 class TwinNode(Node):
@@ -46,6 +53,58 @@ class TwinNode(Node):
 
     def publish_diagnostics(self) -> None:
         """The node's status on /diagnostics, from the timer (every :meth:`diagnostics_period_s`)."""
+
+    def watch_publishers(self, expected: Mapping[str, Iterable[str]], pub_diag, period_s: float = 0.5,
+                         on_change: Callable[[list[Change]], None] | None = None,
+                         extra_values: Callable[[], dict] = dict) -> PublisherWatch:
+        """Poll the publishers of ``expected``'s topics ({topic: accepted node names}; this node is
+        accepted on every topic) every ``period_s`` wall seconds.  A foreign publisher appearing is
+        logged and published at once as an ERROR ``<node>: publishers`` naming its node and GID,
+        repeated once a second while one is present; OK once when the last one left.
+        ``on_change(changes)`` is called after a poll that changed something."""
+        me = self.get_name()
+        self.publisher_watch = PublisherWatch({t: (*names, me) for t, names in expected.items()})
+        self._watch_diag, self._watch_extra, self._watch_on_change = pub_diag, extra_values, on_change
+        self._watch_said = 0.0  # monotonic time of the last status
+        self.create_timer(period_s, self.poll_publishers)
+        return self.publisher_watch
+
+    def poll_publishers(self) -> list[Change]:
+        """One poll of the graph (also called when a decision needs a fresh view); returns the changes."""
+        w, now = self.publisher_watch, time.time()
+        changes = []
+        for topic in w.topics:
+            infos = self.get_publishers_info_by_topic(topic)
+            changes += w.poll(topic, [(i.node_name, i.node_namespace, gid_hex(i.endpoint_gid)) for i in infos], now)
+        for c in changes:  # rclpy refuses two severities from one call site: one call each
+            if c.kind == "appeared":
+                self.get_logger().error(c.describe())
+            else:
+                self.get_logger().warning(c.describe())
+        if changes:
+            if self._watch_on_change is not None:
+                self._watch_on_change(changes)
+            self.publish_publishers(changes)
+        elif w.foreign_present() and time.monotonic() - self._watch_said >= 1.0:
+            self.publish_publishers()
+        return changes
+
+    def publish_publishers(self, changes: list[Change] = ()) -> None:
+        """The ``<node>: publishers`` status: ERROR while a foreign publisher is present, else OK."""
+        w, me = self.publisher_watch, self.get_name()
+        self._watch_said = time.monotonic()
+        present = w.present()
+        if present:
+            level = "ERROR"
+            text = "foreign publisher(s): " + "; ".join(f.describe() for f in present)
+        else:
+            level = "OK"
+            text = "no foreign publisher (" + "; ".join(c.describe() for c in changes) + ")" if changes else \
+                "no foreign publisher"
+        values = {"foreign": json.dumps([f.as_dict() for f in present]), "foreign_count": len(present),
+                  "foreign_seen": len(w.seen), "watched": ",".join(sorted(w.topics)), **self._watch_extra()}
+        self._watch_diag.publish(diagnostic(self.get_clock().now().to_msg(), f"{me}: publishers", me, level, text,
+                                            values))
 
     def on_exit(self) -> None:
         """Called once by run_node before the node is destroyed (finish files, wait for acks)."""

@@ -1,0 +1,171 @@
+"""The publisher watch (rotor_sim/ros/publisher_watch.py): a second publisher on a watched topic is
+reported once when it appears and once when it leaves, with its node and GID; the expected ones,
+and a node not yet described for a moment at start-up, are not.  The recorder lists what it is
+told and counts the messages received meanwhile; the run summary lists them and is not ok when
+the simulator refused answers for one."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+import yaml
+from rotor_monitor.cli import run as cli_run
+from rotor_monitor.record.topic_recorder import TopicRecorder
+from rotor_sim.ros.publisher_watch import UNKNOWN_NODE, PublisherWatch, gid_hex, names
+from rotor_sim.ros.topics import COIL_CURRENTS, DISPLACEMENT, TOPICS
+
+CTRL = ("rotor_controller", "/", "01.0f.aa")
+RELAY = ("fault_relay", "/", "01.0f.bb")
+ROGUE = ("rogue", "/attack", "01.0f.cc")
+
+
+def watch(*extra):
+    return PublisherWatch({COIL_CURRENTS: (*TOPICS[COIL_CURRENTS].publishers, *extra),
+                           DISPLACEMENT: TOPICS[DISPLACEMENT].publishers})
+
+
+def test_expected_publishers_are_not_reported():
+    w = watch("fault_relay")
+    assert w.poll(COIL_CURRENTS, [CTRL, RELAY], 0.0) == []
+    assert not w.foreign_present() and w.expected_present(COIL_CURRENTS) and w.trusted(COIL_CURRENTS)
+    assert w.summary() == []
+
+
+def test_a_foreign_publisher_is_reported_when_it_appears_and_when_it_leaves():
+    w = watch()
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
+    (c,) = w.poll(COIL_CURRENTS, [CTRL, ROGUE], 1.0)
+    assert c.kind == "appeared" and c.publisher.full_name == "/attack/rogue" and c.publisher.gid == "01.0f.cc"
+    assert "/attack/rogue" in c.describe() and "01.0f.cc" in c.describe() and COIL_CURRENTS in c.describe()
+    assert w.foreign_present(COIL_CURRENTS) and not w.foreign_present(DISPLACEMENT) and w.foreign_present()
+    assert not w.trusted(COIL_CURRENTS)
+    assert w.poll(COIL_CURRENTS, [CTRL, ROGUE], 1.5) == []  # still there: reported once
+    (c,) = w.poll(COIL_CURRENTS, [CTRL], 2.0)
+    assert c.kind == "left" and not w.foreign_present() and w.trusted(COIL_CURRENTS)
+    (s,) = w.summary()
+    assert s == {"topic": COIL_CURRENTS, "node": "/attack/rogue", "gid": "01.0f.cc", "first_seen": 1.0,
+                 "last_seen": 2.0, "present": False}
+
+
+def test_the_relay_is_foreign_unless_accepted_and_a_namespaced_name_matches_the_full_name():
+    w = watch()
+    (c,) = w.poll(COIL_CURRENTS, [RELAY], 0.0)
+    assert c.kind == "appeared" and not w.expected_present(COIL_CURRENTS)
+    w = watch("/attack/rogue")
+    assert w.poll(COIL_CURRENTS, [ROGUE], 0.0) == []
+    assert w.poll(COIL_CURRENTS, [("rogue", "/", "01.0f.dd")], 0.0)[0].kind == "appeared"  # another namespace
+
+
+def test_a_controller_on_another_topic_is_foreign_there():
+    w = watch()
+    (c,) = w.poll(DISPLACEMENT, [("rotor_sim", "/", "1"), ("rotor_controller", "/", "2")], 0.0)
+    assert c.publisher.node == "rotor_controller" and c.publisher.topic == DISPLACEMENT
+
+
+def test_a_node_not_yet_described_is_pending_then_foreign():
+    w = PublisherWatch({COIL_CURRENTS: ("rotor_controller",)}, unknown_grace_s=2.0)
+    unknown = (UNKNOWN_NODE, "_NODE_NAMESPACE_UNKNOWN_", "01.0f.ee")
+    assert w.poll(COIL_CURRENTS, [CTRL, unknown], 0.0) == []
+    assert w.pending(COIL_CURRENTS) and not w.foreign_present() and not w.trusted(COIL_CURRENTS)
+    assert w.poll(COIL_CURRENTS, [CTRL, unknown], 1.0) == []
+    (c,) = w.poll(COIL_CURRENTS, [CTRL, unknown], 2.5)  # never described: a writer outside any ROS node
+    assert c.kind == "appeared" and c.publisher.node == UNKNOWN_NODE
+    # described at last, as an expected node: it was never foreign
+    (c,) = w.poll(COIL_CURRENTS, [CTRL, ("rotor_controller", "/", "01.0f.ee")], 3.0)
+    assert c.kind == "left" and w.trusted(COIL_CURRENTS)
+
+
+def test_a_node_described_within_the_grace_is_judged_by_its_name():
+    w = PublisherWatch({COIL_CURRENTS: ("rotor_controller",)})
+    assert w.poll(COIL_CURRENTS, [(UNKNOWN_NODE, "", "x")], 0.0) == []
+    assert w.poll(COIL_CURRENTS, [("rotor_controller", "/", "x")], 0.5) == [] and w.trusted(COIL_CURRENTS)
+    assert w.poll(COIL_CURRENTS, [(UNKNOWN_NODE, "", "y")], 1.0) == []
+    (c,) = w.poll(COIL_CURRENTS, [("intruder", "/", "y")], 1.5)
+    assert c.kind == "appeared" and c.publisher.node == "intruder"
+
+
+def test_helpers():
+    assert gid_hex([1, 15, 255, 0]) == "01.0f.ff.00"
+    assert names(" rotor_controller, fault_relay ,") == ("rotor_controller", "fault_relay")
+    with pytest.raises(ValueError):
+        PublisherWatch({})
+
+
+def test_the_recorder_lists_foreign_publishers_and_counts_the_messages_meanwhile():
+    rec = TopicRecorder(None, 1_000_000)
+    rec.add_topic(COIL_CURRENTS, TOPICS[COIL_CURRENTS].type)
+    msg = bytes([0, 1, 0, 0]) + (0).to_bytes(4, "little") + (0).to_bytes(4, "little")
+    rec.on_message(COIL_CURRENTS, msg, 1)
+    rogue = {"topic": COIL_CURRENTS, "node": "/attack/rogue", "gid": "01.0f.cc", "first_seen": 1.0}
+    rec.foreign(COIL_CURRENTS, rogue, True)
+    rec.on_message(COIL_CURRENTS, msg, 2)
+    rec.on_message(COIL_CURRENTS, msg, 3)
+    rec.foreign(COIL_CURRENTS, {**rogue, "present": False}, False)
+    rec.on_message(COIL_CURRENTS, msg, 4)
+    s = rec.summary()
+    e = s["topics"][COIL_CURRENTS]
+    assert e["received"] == 4 and e["received_while_foreign"] == 2
+    assert [p["gid"] for p in e["foreign_publishers"]] == ["01.0f.cc"]
+    assert s["foreign_publishers_total"] == 1 and s["received_while_foreign"] == {COIL_CURRENTS: 2}
+    assert "foreign publishers: 1" in rec.drop_report()
+
+
+def test_the_bag_carries_the_publishers_per_channel_and_the_foreign_ones_in_its_summary(tmp_path):
+    from rotor_monitor.record.bag_recovery import scan_mcap
+    from rotor_monitor.record.topic_recorder import PUBLISHERS_KEY, twin_bag_writer
+    from rotor_sim.model.params import TwinParams, to_ros_yaml
+
+    p = TwinParams()
+    rec = TopicRecorder(twin_bag_writer(tmp_path / "bag", p, to_ros_yaml(p), source="test"), 1_000_000)
+    offered = [{"node": "/rotor_controller", "gid": "01.0f.aa", "foreign": False},
+               {"node": "/attack/rogue", "gid": "01.0f.cc", "foreign": True}]
+    rec.add_topic(COIL_CURRENTS, TOPICS[COIL_CURRENTS].type, None, offered)
+    rec.foreign(COIL_CURRENTS, {"topic": COIL_CURRENTS, "node": "/attack/rogue", "gid": "01.0f.cc"}, True)
+    rec.close()
+    rep = scan_mcap(tmp_path / "bag" / "bag_0.mcap")
+    (ch,) = rep.channels.values()
+    assert json.loads(ch.metadata[PUBLISHERS_KEY]) == offered
+    assert "offered_qos_profiles" in ch.metadata  # rosbag2's keys are still there
+    (m,) = [m for m in rep.metadata if m.name == "rosbag2"]  # and the recording summary, in the custom data
+    summary = json.loads(yaml.safe_load(m.metadata["serialized_metadata"])["custom_data"]["rotor_twin.recording"])
+    assert summary["foreign_publishers_total"] == 1
+
+
+def _nodes(tmp_path):
+    from rotor_monitor.launch.supervisor import NodeProcess
+
+    nodes = {}
+    for name in ("rotor_controller", "rotor_monitor", "rotor_sim"):
+        proc = subprocess.Popen([sys.executable, "-c", "pass"])
+        proc.wait()
+        nodes[name] = NodeProcess(name, [], tmp_path / f"{name}.log", proc)
+    return nodes
+
+
+@pytest.mark.parametrize("refused", [0, 7])
+def test_the_run_summary_lists_foreign_publishers_and_is_not_ok_when_answers_were_refused(tmp_path, refused):
+    f = {"topic": COIL_CURRENTS, "node": "/rogue", "gid": "01.0f.cc", "first_seen": 5.0, "last_seen": 6.0,
+         "present": False}
+    (tmp_path / "sim_stats.json").write_text(json.dumps({"ticks": 10, "refused": {"foreign_publisher": refused},
+                                                         "foreign_publishers": [f]}))
+    (tmp_path / "monitor_summary.json").write_text(json.dumps({"foreign_publishers": [{**f, "first_seen": 4.5}]}))
+    s = cli_run.collect(tmp_path, _nodes(tmp_path), 1.0, [], True, 1.0)
+    assert s["foreign_publishers"] == [{"topic": COIL_CURRENTS, "node": "/rogue", "gid": "01.0f.cc",
+                                        "first_seen": 4.5, "seen_by": ["rotor_sim", "rotor_monitor"]}]
+    assert s["ok"] is (refused == 0)
+    assert s["not_ok_because"] == ([f"the simulator refused {refused} answers for a foreign publisher"]
+                                   if refused else [])
+
+
+def test_rotor_twin_run_passes_strict_by_default(tmp_path):
+    import argparse
+
+    p = argparse.ArgumentParser()
+    cli_run.add_args(p)
+    assert p.parse_args([]).input_policy == "strict"
+    assert cli_run.node_options(tmp_path, 1.0, True, 1.0, 0.0)["rotor_sim"]["input_policy"] == "strict"
+    assert cli_run.node_options(tmp_path, 1.0, True, 1.0, 0.0, input_policy="permissive")["rotor_sim"][
+        "input_policy"] == "permissive"
