@@ -178,7 +178,7 @@ def floor_node(domain: int, seconds: float) -> int:
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rotor_monitor.record.topic_recorder import TWIN_TOPICS
-    from rotor_monitor.ros_tap import message_class
+    from rotor_sim.ros.topics import msg_class
 
     rclpy.init(domain_id=domain)
     node = rclpy.create_node("bench_floor")
@@ -189,7 +189,7 @@ def floor_node(domain: int, seconds: float) -> int:
         got[0] += 1
 
     for t, ty in TWIN_TOPICS.items():
-        node.create_subscription(message_class(ty), t, functools.partial(cb, t), qos, raw=True)
+        node.create_subscription(msg_class(ty), t, functools.partial(cb, t), qos, raw=True)
     ex = EventsExecutor()
     ex.add_node(node)
     deadline, start = time.monotonic() + 60.0, None

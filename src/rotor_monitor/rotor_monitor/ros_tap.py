@@ -25,8 +25,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rotor_sim.ros.publisher_watch import full_name, gid_hex
-from rotor_sim.ros.topics import COIL_CURRENTS, CONTACT, qos_profile
-from rotor_sim.ros.topics import msg_class as message_class  # re-exported: replay, to-rerun and bench use it
+from rotor_sim.ros.topics import COIL_CURRENTS, CONTACT, msg_class, qos_profile
 
 from rotor_monitor.record import cdr_fields
 from rotor_monitor.record.bag_writer import default_qos, qos_dict
@@ -68,7 +67,7 @@ class Tap:
                 return False
             type_name = found[0]
         qos = qos_profile(self.depth)
-        cls = message_class(type_name)
+        cls = msg_class(type_name)
         self.types[topic], self.classes[topic] = type_name, cls
         self.subs[topic] = self.node.create_subscription(cls, topic, functools.partial(self._on, topic), qos,
                                                          raw=True)

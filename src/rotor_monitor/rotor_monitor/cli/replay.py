@@ -76,9 +76,9 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
     from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
     from rotor_sim.ros.messages import stamp_from_ns
+    from rotor_sim.ros.topics import msg_class
 
     from rotor_monitor.record.topic_recorder import stamp_ns
-    from rotor_monitor.ros_tap import message_class
 
     old_handlers = _interrupt_on(signal.SIGINT, signal.SIGTERM)
     ctx = Context()
@@ -86,7 +86,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO, **kw)
     node = rclpy.create_node("rotor_twin_replay", context=ctx)
     qos = QoSProfile(depth=qos_depth, reliability=ReliabilityPolicy.RELIABLE)
-    pubs = {t: node.create_publisher(message_class(ty), t, qos) for t, ty in selected.items()}
+    pubs = {t: node.create_publisher(msg_class(ty), t, qos) for t, ty in selected.items()}
     synth_clock = CLOCK not in topic_types(bag)
     clock_pub = node.create_publisher(Clock, CLOCK, qos) if synth_clock else None
     published = {t: 0 for t in selected}
