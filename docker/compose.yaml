@@ -17,7 +17,7 @@ services:
   controller:
     <<: *node
     command: ["ros2", "run", "rotor_controller", "controller_node", "--ros-args",
-              "--params-file", "/ws/config/default.yaml"]
+              "--params-file", "/ws/config/default.yaml", "-p", "input_policy:=strict"]
   monitor:
     <<: *node
     command: ["ros2", "run", "rotor_monitor", "monitor_node", "--ros-args",
@@ -26,7 +26,7 @@ services:
     <<: *node
     depends_on: [controller, monitor]
     command: ["ros2", "run", "rotor_sim", "sim_node", "--ros-args",
-              "--params-file", "/ws/config/default.yaml", "-p", "wait_subscribers:=2"]
+              "--params-file", "/ws/config/default.yaml", "-p", "wait_subscribers:=2", "-p", "input_policy:=strict"]
 
 volumes:
   bags:

@@ -10,7 +10,8 @@ parameter files live next to it, in ``ros_ws/config``)::
 
 All three nodes get the same parameter file (the twin's set sits in its ``/**`` block, see
 docs/PARAMETERS.md); ``lockstep`` and ``duration`` become the simulator's ``lockstep`` and
-``duration_s`` options.  When the simulator exits (``duration`` reached, or a failure) the whole
+``duration_s`` options, ``input_policy`` the simulator's and the controller's
+(docs/RELIABILITY.md).  When the simulator exits (``duration`` reached, or a failure) the whole
 launch shuts down.  Without ros2 launch, ``rotor-twin run`` starts the same three processes.
 """
 
@@ -28,6 +29,7 @@ DEFAULT_PRESET = "default"
 
 def generate_launch_description():
     params_file = LaunchConfiguration("params_file")
+    policy = {"input_policy": LaunchConfiguration("input_policy")}
     return LaunchDescription([
         DeclareLaunchArgument(
             "preset", default_value=DEFAULT_PRESET,
@@ -42,15 +44,18 @@ def generate_launch_description():
         DeclareLaunchArgument(
             "duration", default_value="0.0",
             description="simulated seconds to run, then shut down (0 = until stopped)"),
+        DeclareLaunchArgument(
+            "input_policy", default_value="strict", choices=["strict", "permissive"],
+            description="strict: refuse what a loop topic carries while a foreign publisher is on it"),
         Node(
             package="rotor_sim", executable="sim_node", output="screen",
-            parameters=[params_file, {
+            parameters=[params_file, policy, {
                 "lockstep": ParameterValue(LaunchConfiguration("lockstep"), value_type=bool),
                 "duration_s": ParameterValue(LaunchConfiguration("duration"), value_type=float),
             }],
             on_exit=[Shutdown(reason="rotor_sim exited")]),
         Node(package="rotor_controller", executable="controller_node", output="screen",
-             parameters=[params_file]),
+             parameters=[params_file, policy]),
         Node(package="rotor_monitor", executable="monitor_node", output="screen",
              parameters=[params_file]),
     ])

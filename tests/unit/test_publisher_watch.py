@@ -145,19 +145,21 @@ def _nodes(tmp_path):
     return nodes
 
 
-@pytest.mark.parametrize("refused", [0, 7])
-def test_the_run_summary_lists_foreign_publishers_and_is_not_ok_when_answers_were_refused(tmp_path, refused):
+@pytest.mark.parametrize(("refused", "policy"), [(0, "permissive"), (7, "permissive"), (0, "strict")])
+def test_the_run_summary_lists_foreign_publishers_and_is_not_ok_when_answers_were_refused(tmp_path, refused, policy):
     f = {"topic": COIL_CURRENTS, "node": "/rogue", "gid": "01.0f.cc", "first_seen": 5.0, "last_seen": 6.0,
          "present": False}
     (tmp_path / "sim_stats.json").write_text(json.dumps({"ticks": 10, "refused": {"foreign_publisher": refused},
-                                                         "foreign_publishers": [f]}))
+                                                         "foreign_publishers": [f], "input_policy": policy}))
     (tmp_path / "monitor_summary.json").write_text(json.dumps({"foreign_publishers": [{**f, "first_seen": 4.5}]}))
-    s = cli_run.collect(tmp_path, _nodes(tmp_path), 1.0, [], True, 1.0)
+    s = cli_run.collect(tmp_path, _nodes(tmp_path), 1.0, [], True, 1.0, record=False)
     assert s["foreign_publishers"] == [{"topic": COIL_CURRENTS, "node": "/rogue", "gid": "01.0f.cc",
                                         "first_seen": 4.5, "seen_by": ["rotor_sim", "rotor_monitor"]}]
-    assert s["ok"] is (refused == 0)
-    assert s["not_ok_because"] == ([f"the simulator refused {refused} answers for a foreign publisher"]
-                                   if refused else [])
+    expected = [f"the simulator refused {refused} answers for a foreign publisher"] if refused else []
+    if policy == "strict":  # under strict a foreign publisher on the twin's topics is never ok
+        expected = [f"foreign publisher(s) on the twin's topics (input_policy strict): /rogue (GID 01.0f.cc) on "
+                    f"{COIL_CURRENTS}"]
+    assert s["ok"] is (not expected) and s["not_ok_because"] == expected
 
 
 def test_rotor_twin_run_passes_strict_by_default(tmp_path):
@@ -167,5 +169,6 @@ def test_rotor_twin_run_passes_strict_by_default(tmp_path):
     cli_run.add_args(p)
     assert p.parse_args([]).input_policy == "strict"
     assert cli_run.node_options(tmp_path, 1.0, True, 1.0, 0.0)["rotor_sim"]["input_policy"] == "strict"
+    assert cli_run.node_options(tmp_path, 1.0, True, 1.0, 0.0)["rotor_controller"]["input_policy"] == "strict"
     assert cli_run.node_options(tmp_path, 1.0, True, 1.0, 0.0, input_policy="permissive")["rotor_sim"][
         "input_policy"] == "permissive"

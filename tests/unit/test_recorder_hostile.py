@@ -176,6 +176,36 @@ def test_restart_is_still_a_new_run_and_a_gap_is_still_missing(tmp_path):
     assert "2 runs of the simulator" in rec.drop_report()
 
 
+def test_a_forged_sample_before_the_first_starts_no_second_run():
+    """The attack of tests/ros/test_hostile_publisher.py: a message stamped one period ahead came
+    before the simulator's sample 0.  Sample 0 then fills in front of the young run: one run, none missing."""
+    s = SampleSequence(T)
+    assert s.add(T, "forged").released == [(1, False, "forged")]
+    assert s.add(0, 0).released == [(0, False, 0)]
+    for k in range(1, 50):
+        s.add(k * T, k)
+    assert (s.runs, s.first_k, s.last_k, s.missing, s.unique) == (1, 0, 49, 0, 50)
+    old = SampleSequence(T)  # a run past its first CONFIRM samples: an earlier sample is a restart again
+    for k in range(5, 5 + CONFIRM + 1):
+        old.add(k * T)
+    assert old.add(0).held
+
+
+def test_while_a_foreign_publisher_is_there_no_restart_or_jump_is_taken():
+    """Forged stamps in order (old ones near 0, or far ahead) would confirm a phantom run or jump
+    while the loop pauses; with a foreign publisher on the topic they are set aside instead."""
+    s = SampleSequence(T)
+    for k in range(100):
+        s.add(k * T)
+    s.suspect = True
+    assert all(s.add(k * T).refused == "restart_while_foreign" for k in range(CONFIRM + 2))
+    assert all(s.add(k * T).refused == "jump_while_foreign" for k in range(5000, 5000 + CONFIRM + 2))
+    assert s.add(100 * T).released == [(100, False, None)]  # the run goes on
+    assert (s.runs, s.missing, s.last_k) == (1, 0, 100)
+    s.suspect = False
+    assert s.add(0).held  # gone: a restart may be taken again
+
+
 def test_a_new_run_releases_its_held_samples_once_confirmed():
     s = SampleSequence(T)
     for k in range(100):
@@ -247,9 +277,9 @@ def test_monitor_callbacks_refuse_without_raising_and_count_one_run_per_restart(
     node = SimpleNamespace(summary=LoopSummary(C0), period_ns=T, stamps=SampleSequence(T), growth=GrowthWatch(),
                            params=TwinParams(), opt={"classify": False}, input=SimpleNamespace(sample=lambda: None),
                            outputs=SimpleNamespace(displacement=lambda msg: None), publish_growth=lambda stamp: None,
-                           get_logger=lambda: SimpleNamespace(info=logs.append))
+                           get_logger=lambda: SimpleNamespace(info=logs.append, error=logs.append), first_values={})
     for name in ("join", "take_displacement", "refused", "restart_windows", "on_displacement", "on_velocity",
-                 "on_shaft"):
+                 "on_shaft", "check_again"):
         setattr(node, name, MethodType(getattr(MonitorNode, name), node))
 
     def send(k, **kw):
@@ -276,9 +306,14 @@ def test_monitor_callbacks_refuse_without_raising_and_count_one_run_per_restart(
             node.on_displacement(m)
     t = node.summary.totals()
     assert t["simulator_runs"] == 2 and t["samples"] == 2 * N and t["peak_rho"] == pytest.approx(0.5)
+    assert t["conflicting_samples"] == 0  # a replayed old stamp has its first values: no conflict
     assert t["sim_time_s"] == pytest.approx(2 * (N - 1) * T * 1e-9)
     assert t["refused_samples"]["beyond_air_gaps"] == 2 * N
     assert t["refused_samples"]["velocity_negative"] == 2 * N
     u = node.stamps.unindexed_counts()
     assert u["negative"] == u["beyond_index"] == u["off_grid"] == 2 * N and node.stamps.runs == 2
     assert len(logs) == 1 and "a new simulator run" in logs[0]
+    m = sample_msgs(N - 1)[DISPLACEMENT]  # the newest sample again, with other values: a second publisher
+    m.point.x, m.point.y = 0.9 * C0, 0.0
+    node.on_displacement(m)
+    assert node.summary.totals()["conflicting_samples"] == 1 and "second publisher" in logs[-1]

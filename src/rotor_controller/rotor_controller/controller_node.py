@@ -16,9 +16,9 @@ from rotor_sim.analysis.operating_point import warm as warm_live_check
 from rotor_sim.ros.input_gate import SampleGate
 from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.log_throttle import KindThrottle
-from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp, period_ns
+from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp, period_ns, stamp_is_time
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.parameters import Option, input_history_option
 from rotor_sim.ros.stamp_join import StampJoin
 from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, TOPICS, VELOCITY, qos_profile
 from rotor_sim.ros.twin_node import TwinNode
@@ -39,10 +39,16 @@ OPTIONS = (
     Option("qos_depth", 10, "1", "history depth of the input topics (reliable QoS): samples queued while an "
            "answer is computed are answered in turn (the simulator applies each by its stamp and ignores "
            "stale ones); 1 = answer only the newest sample", 1, 100000),
+    input_history_option(),
     Option("stale_after_s", 1.0, "s", f"report ERROR on {DIAGNOSTICS} when no displacement or velocity sample "
            "arrived for this long (wall time; only once a first sample came: before that it is waiting); keep it "
            "above the simulator's lockstep_resend_s, a normal pause in lockstep",
            0.05, 3600.0, live=True),
+    Option("input_policy", "permissive", "", f"strict: refuse every {DISPLACEMENT} and {VELOCITY} sample (refused "
+           "foreign_publisher; unanswered, so lockstep stalls and in real time the simulator's watchdog applies the "
+           "fail-safe) while a publisher other than the simulator is on that topic (or one the graph does not describe "
+           f"yet); permissive: report it only (ERROR on {DIAGNOSTICS} either way; rotor-twin run: "
+           "strict)", choices=("strict", "permissive")),
     Option("wait_answer_readers", 0, "1", f"answer only once this many readers have matched {COIL_CURRENTS} "
            "(2 with a recording monitor: the simulator and the monitor), so that the bag holds the first answers; "
            "until then samples go unanswered and the simulator resends them", 0, 100),
@@ -72,7 +78,7 @@ class ControllerNode(TwinNode):
         # no node changes while running (air gap, shaft, contact, mass)
         self.gate = SampleGate.for_params(self.params, period_ns(self.params.controller.rate_hz))
         self.dropped = 0  # samples refused by the gate, all reasons (gate.refused has them by reason)
-        qos = qos_profile(self.opt["qos_depth"])
+        qos = qos_profile(self.opt["qos_depth"], self.opt["input_history"])
         out_qos = qos_profile(self.opt["output_qos_depth"])
         self.pub = self.create_publisher(JointState, COIL_CURRENTS, out_qos)
         self.held_timer = None if self.readers_ready else self.create_timer(0.01, self.release_held)
@@ -95,8 +101,22 @@ class ControllerNode(TwinNode):
         self.dropped += 1
         self.warn.warn(f"{topic} {reason}", f"{topic}: dropped sample ({reason}): {self.gate.detail}")
 
+    def foreign(self, topic: str, stamp) -> bool:
+        """Refuse (True) a sample whose stamp is not a time, or, ``input_policy: strict``, that may come
+        from a foreign publisher."""
+        if not stamp_is_time(stamp):
+            self._bad(topic, self.gate.count("invalid_stamp", f"stamp nanosec {stamp.nanosec} >= 1e9"))
+            return True
+        why = self.foreign_input(topic) if self.opt["input_policy"] == "strict" else None
+        if why:
+            self._bad(topic, self.gate.count("foreign_publisher", why))
+            return True
+        return False
+
     def on_displacement(self, msg: PointStamped):
         """Answer a displacement sample (once its velocity is known, in ``measured`` mode)."""
+        if self.foreign(DISPLACEMENT, msg.header.stamp):
+            return None
         x, y = msg.point.x, msg.point.y
         k = ns_from_stamp(msg.header.stamp)
         reason = self.gate.displacement(k, x, y)
@@ -110,7 +130,9 @@ class ControllerNode(TwinNode):
 
     def on_velocity(self, msg: Vector3Stamped):
         if self.opt["velocity_source"] != "measured":
-            return  # not read: nothing to refuse
+            return None  # not read: nothing to refuse
+        if self.foreign(VELOCITY, msg.header.stamp):
+            return None
         vx, vy = msg.vector.x, msg.vector.y
         k = ns_from_stamp(msg.header.stamp)
         reason = self.gate.velocity(k, vx, vy)  # also: not ahead of the newest displacement (a forged pair)

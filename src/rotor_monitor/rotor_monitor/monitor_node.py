@@ -15,9 +15,9 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rotor_sim.ros.input_health import InputHealth
-from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns
+from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, stamp_is_time
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.parameters import Option, input_history_option
 from rotor_sim.ros.publisher_watch import names
 from rotor_sim.ros.stamp_join import StampJoin
 from rotor_sim.ros.topics import (
@@ -48,6 +48,7 @@ OPTIONS = (
            "samples had arrived, an ERROR names the stale topic (an OK follows when they resume)", 0.05, 3600.0,
            live=True),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
+    input_history_option(),
     Option("summary_file", "", "", "write the run's summary (JSON) here on exit; empty = do not"),
     Option("record_dir", "", "", "record record_topics into this rosbag2 (MCAP) bag directory, which must not "
            "exist yet; empty = do not record (docs/RECORDING.md)"),
@@ -78,12 +79,19 @@ OPTIONS = (
     Option("expected_controllers", "rotor_controller", "", f"node names (comma-separated) accepted as publishers of "
            f"{COIL_CURRENTS}, as the simulator's option; any other publisher of a per-sample topic than the "
            "topic table's is reported as foreign"),
+    Option("drain_s", 0.0, "s", "asked to stop (SIGINT/SIGTERM), keep taking the samples still queued for up to "
+           "this long, until no new sample of the run came for drain_quiet_s, then close the bag: a monitor behind "
+           "the loop (a lockstep run, a flood) records the run to its end (rotor-twin run: 30 when recording); "
+           "0 = stop at once", 0.0, 3600.0),
+    Option("drain_quiet_s", 0.5, "s", "the drain ends once no new displacement sample was indexed for this long",
+           0.05, 60.0),
     Option("nice", 0, "1", "raise this process's nice value at start: the monitor only observes the loop, so "
            "the simulator and the controller keep the CPU they need (rotor-twin run: 10)", 0, 19),
 )
 
 
 JOIN_MAX = 5000  # samples kept while waiting for their other parts
+FIRST_VALUES_MAX = 10000  # displacements kept to tell a resend from a conflicting duplicate
 
 
 class MonitorNode(TwinNode):
@@ -94,10 +102,14 @@ class MonitorNode(TwinNode):
         self.summary = LoopSummary(self.params.amb.air_gap_m)
         self.period_ns = period_ns(self.params.controller.rate_hz)
         self.stamps = SampleSequence(self.period_ns)  # displacement stamps: what is indexed, a new run
+        self.first_values: dict[int, tuple[float, float]] = {}  # k -> the first (x, y) of the newest samples
+        self.last_new_sample = time.monotonic()  # when a displacement sample was last indexed
+        self.drain_started: float | None = None
+        self.drain_indexed = 0  # the recorder's count of indexed samples when the drain last looked
         self.growth = GrowthWatch(self.opt["growth_block_periods"], self.opt["growth_window_blocks"],
                                   self.opt["growth_warn_rate"])
         self.last_report = time.monotonic()
-        qos = qos_profile(self.opt["qos_depth"])
+        qos = qos_profile(self.opt["qos_depth"], self.opt["input_history"])
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], lambda: DISPLACEMENT,
                                  self.restart_windows)
@@ -118,7 +130,9 @@ class MonitorNode(TwinNode):
                                for t in sorted(PER_SAMPLE_TOPICS)}, self.pub_diag, on_change=self.foreign_changed)
 
     def foreign_changed(self, changes) -> None:
-        """A foreign publisher appeared or left: the recorder marks what it receives meanwhile."""
+        """A foreign publisher appeared or left: the recorder marks what it receives meanwhile, and no
+        jump or restart of the samples is taken while one is on the displacement."""
+        self.stamps.suspect = self.publisher_watch.foreign_present(DISPLACEMENT)
         if self.outputs.recorder is not None:
             for c in changes:
                 self.outputs.recorder.foreign(c.publisher.topic, c.publisher.as_dict(),
@@ -129,6 +143,9 @@ class MonitorNode(TwinNode):
         be indexed, :class:`SampleSequence`) changes nothing but its count; one that may start a new
         run (time back to 0) or jump ahead is held until the samples after it confirm it."""
         if not self.summary.check(msg.point.x, msg.point.y):
+            return
+        if not stamp_is_time(msg.header.stamp):  # as the recorder: not a time
+            self.stamps.refuse("unparsable")
             return
         newest = self.stamps.last_k
         v = self.stamps.add(ns_from_stamp(msg.header.stamp), msg)
@@ -142,10 +159,27 @@ class MonitorNode(TwinNode):
         for k, duplicate, m in v.released:
             if not duplicate:  # a resend is the same sample again
                 self.take_displacement(k, m)
+            else:
+                self.check_again(k, m)
+        if v.refused == "replayed":
+            self.check_again(ns_from_stamp(msg.header.stamp) // self.period_ns, msg)
+
+    def check_again(self, k: int, msg: PointStamped) -> None:
+        """A sample that came again: a resend has the values of the first; other values are a conflict."""
+        first = self.first_values.get(k)
+        if first is not None and first != (msg.point.x, msg.point.y):
+            self.summary.conflicts += 1
+            if self.summary.conflicts == 1:
+                self.get_logger().error(f"{DISPLACEMENT}: sample {k} came again with other values: a second "
+                                        "publisher (its figures may hold that publisher's samples)")
 
     def take_displacement(self, k: int, msg: PointStamped):
         """Sample ``k``, indexed: into the summary, the growth watch, Rerun and the classifier."""
         x, y = msg.point.x, msg.point.y
+        self.last_new_sample = time.monotonic()
+        self.first_values[k] = (x, y)
+        if len(self.first_values) > FIRST_VALUES_MAX:
+            del self.first_values[next(iter(self.first_values))]
         self.summary.add(k * self.period_ns * 1e-9, x, y)
         if self.growth.newest_k is None or k >= self.growth.newest_k:  # a hole filled late is not a new run
             if self.growth.add(k, math.hypot(x, y) / self.params.amb.air_gap_m):
@@ -157,6 +191,8 @@ class MonitorNode(TwinNode):
         """A velocity or shaft sample whose values are not finite or whose stamp cannot be indexed:
         counted in the summary (``refused_samples``: ``<part>_<reason>``) and not joined."""
         reason = None if all(map(math.isfinite, values)) else "non_finite"
+        if reason is None and not stamp_is_time(stamp):
+            reason = "unparsable"
         if reason is None:
             _, reason = sample_index(ns_from_stamp(stamp), self.period_ns)
         if reason is not None:
@@ -181,6 +217,7 @@ class MonitorNode(TwinNode):
         """A restarted simulator: the classifier's window, the growth watch and the half-joined
         samples belong to the old run (the recording and the run's totals go on)."""
         self.summary.new_run()
+        self.first_values.clear()
         self.growth.reset()
         if self.opt["classify"]:
             self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
@@ -260,6 +297,20 @@ class MonitorNode(TwinNode):
         super().apply_changes(candidate, opts)
         self.input.watch.stale_after_s = self.opt["stale_after_s"]
         return None
+
+    def draining(self) -> bool:
+        """Stopping: go on while new samples of the run still come (at most ``drain_s``): a sample
+        indexed by the recorder on any topic, or a displacement when not recording."""
+        now = time.monotonic()
+        rec = self.outputs.recorder
+        if rec is not None and rec.indexed != self.drain_indexed:
+            self.drain_indexed, self.last_new_sample = rec.indexed, now
+        if self.drain_started is None:
+            self.drain_started = now
+            if self.opt["drain_s"] > 0:
+                self.get_logger().info(f"stopping: taking the queued samples first (up to {self.opt['drain_s']:g} s)")
+        return (now - self.drain_started < self.opt["drain_s"]
+                and now - self.last_new_sample < self.opt["drain_quiet_s"])
 
     def on_exit(self):
         recording = self.outputs.close()  # finish the bag (summary, drops) and the .rrd

@@ -37,10 +37,14 @@ class Tap:
     ``raw_handlers`` (``{topic: [callable(bytes)]}``, subscribed even when not recorded)."""
 
     def __init__(self, node: Node, topics: Iterable[str], recorder: TopicRecorder | None, qos_depth: int,
-                 raw_handlers: dict[str, list[Callable]] | None = None, poll_s: float = 0.1):
+                 raw_handlers: dict[str, list[Callable]] | None = None, poll_s: float = 0.1,
+                 history: str = "keep_last"):
         self.node = node
         self.recorder = recorder
         self.depth = qos_depth
+        self.history = history
+        #: {topic: messages not decoded for the node's callbacks: recorded with a stamp that cannot be indexed}
+        self.undecoded: dict[str, int] = {}
         self.handlers: dict[str, list[Callable]] = {}
         self.raw_handlers = {t: list(h) for t, h in (raw_handlers or {}).items()}
         self.recorded = list(dict.fromkeys(topics)) if recorder is not None else []
@@ -66,7 +70,7 @@ class Tap:
             if not found:
                 return False
             type_name = found[0]
-        qos = qos_profile(self.depth)
+        qos = qos_profile(self.depth, self.history)
         cls = msg_class(type_name)
         self.types[topic], self.classes[topic] = type_name, cls
         self.subs[topic] = self.node.create_subscription(cls, topic, functools.partial(self._on, topic), qos,
@@ -85,15 +89,19 @@ class Tap:
     def _on(self, topic: str, data: bytes) -> None:
         recv_ns = time.time_ns()
         rec = self.recorder
+        indexable = True
         if rec is not None and topic in self.types and topic in self.recorded:
             try:
                 if topic not in self.started:
                     self.started.add(topic)
                     rec.add_topic(topic, self.types[topic], *self._offered(topic))
-                rec.on_message(topic, data, recv_ns)
+                indexable = rec.on_message(topic, data, recv_ns)
             except OSError as exc:  # e.g. the disk is full: stop recording, keep monitoring
                 self.node.get_logger().error(f"recording stopped: {exc}")
                 self.recorded = []
+        if not indexable:  # kept in the bag; a callback would refuse it too: not decoded (a flood costs less)
+            self.undecoded[topic] = self.undecoded.get(topic, 0) + 1
+            return
         for h in self.raw_handlers.get(topic, ()):
             h(data)
         hs = self.handlers.get(topic)
@@ -165,7 +173,8 @@ class Outputs:
         if self.rerun is not None:
             raw = {COIL_CURRENTS: [self._currents], CONTACT: [self._contact]}
         topics = [t.strip() for t in opt["record_topics"].split(",") if t.strip()]
-        self.tap = Tap(node, topics, self.recorder, opt["qos_depth"], raw, poll_s=min(0.1, opt["record_flush_s"] / 2))
+        self.tap = Tap(node, topics, self.recorder, opt["qos_depth"], raw, poll_s=min(0.1, opt["record_flush_s"] / 2),
+                       history=opt["input_history"])
         self.create_subscription = self.tap.create_subscription
 
     def displacement(self, msg) -> None:
@@ -205,6 +214,7 @@ class Outputs:
             except OSError as exc:
                 _info(self.log, f"recording: the bag could not be finished: {exc}")
             out = self.recorder.summary()
+            out["undecoded"] = dict(self.tap.undecoded)
             _info(self.log, f"recording {out.get('bag')}: {self.recorder.drop_report()}")
         if self.rerun is not None:
             self.rerun.close()

@@ -27,7 +27,15 @@ from rotor_sim.engine.sim_engine import SimEngine
 from rotor_sim.engine.sim_stats import SimStats
 from rotor_sim.ros.input_gate import CurrentsGate, Refused
 from rotor_sim.ros.log_throttle import KindThrottle
-from rotor_sim.ros.messages import currents_from_msg, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
+from rotor_sim.ros.messages import (
+    currents_from_msg,
+    diagnostic,
+    ns_from_stamp,
+    period_ns,
+    stamp_from_ns,
+    stamp_is_time,
+    state_msgs,
+)
 from rotor_sim.ros.node_main import run_node
 from rotor_sim.ros.publisher_watch import names
 from rotor_sim.ros.topics import (
@@ -80,7 +88,8 @@ class SimNode(TwinNode):
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.sample_pubs = ((self.pub_clock, CLOCK), (self.pub_disp, DISPLACEMENT), (self.pub_vel, VELOCITY),
                             (self.pub_shaft, SHAFT), (self.pub_contact, CONTACT))
-        self.create_subscription(JointState, COIL_CURRENTS, self.on_currents, qos)
+        self.create_subscription(JointState, COIL_CURRENTS, self.on_currents,
+                                 qos_profile(self.opt["qos_depth"], self.opt["input_history"]))
         # who publishes the answers: a foreign publisher is reported; `strict` refuses answers meanwhile
         self.strict = self.opt["input_policy"] == "strict"
         self.watch_publishers({COIL_CURRENTS: (*TOPICS[COIL_CURRENTS].publishers,
@@ -89,6 +98,8 @@ class SimNode(TwinNode):
                                                     "refused": self.gate.refused.get("foreign_publisher", 0)})
         self.release_polled = 0.0  # wall time of the last fresh graph poll before releasing the fail-safe
         self.started = False  # sample 0 sent (once the peers are there)
+        self.last_accepted = time.monotonic()  # wall time of the last answer accepted (or of the start)
+        self.stopped_because: str | None = None  # why the run stopped before its end, if it did
         self.create_timer(0.02, self.resend)
         if not self.opt["lockstep"]:
             self.create_timer(self.params.control_period_s / self.opt["real_time_factor"], self.on_timer)
@@ -135,10 +146,14 @@ class SimNode(TwinNode):
             self.gate.count(exc.reason, str(exc))
             self.warn.warn(exc.reason, f"dropped: {exc}")
             return
-        if self.strict and self.publisher_watch.foreign_present(COIL_CURRENTS):
-            self.gate.count("foreign_publisher", f"a foreign publisher is on {COIL_CURRENTS}")
-            self.warn.warn("foreign_publisher", f"dropped: {COIL_CURRENTS}: refused (input_policy strict): "
-                           + "; ".join(f.describe() for f in self.publisher_watch.present()))
+        if not stamp_is_time(msg.header.stamp):
+            self.gate.count("invalid_stamp", f"stamp nanosec {msg.header.stamp.nanosec} >= 1e9")
+            self.warn.warn("invalid_stamp", f"dropped: {COIL_CURRENTS}: refused (invalid_stamp): {self.gate.detail}")
+            return
+        foreign = self.foreign_input(COIL_CURRENTS) if self.strict else None
+        if foreign:
+            self.gate.count("foreign_publisher", foreign)
+            self.warn.warn("foreign_publisher", f"dropped: {COIL_CURRENTS}: refused (input_policy strict): {foreign}")
             return
         stamp_ns = ns_from_stamp(msg.header.stamp)
         realtime = not self.opt["lockstep"]
@@ -150,6 +165,7 @@ class SimNode(TwinNode):
             if reason != "too_old":  # a stale answer is the loop's lateness, counted only
                 self.warn.warn(reason, f"dropped: {COIL_CURRENTS}: refused ({reason}): {self.gate.detail}")
             return
+        self.last_accepted = time.monotonic()
         k_ans = stamp_ns // self.period_ns
         self.stats.answered(k_ans, time.perf_counter())
         self.since_current = 0
@@ -238,10 +254,30 @@ class SimNode(TwinNode):
         if not self.started:
             if self.peers_ready():
                 self.started = True
+                self.last_accepted = time.monotonic()
                 self.publish_sample()
+        elif self.stalled():
+            return
         elif (self.opt["lockstep"] or self.ticks.wall0 is None) and not self.engine.unbounded and \
                 self.stats.overdue(self.engine.k, time.perf_counter(), self.opt["lockstep_resend_s"]):
             self.publish_sample()
+
+    def stalled(self) -> bool:
+        """Stop the run when the loop waited ``stall_s`` for an accepted answer (True when it did): in
+        lockstep, and in real time before the first answer started the clock."""
+        stall = self.opt["stall_s"]
+        waiting = self.opt["lockstep"] or self.ticks.wall0 is None
+        if not waiting or stall <= 0 or self.finished.done() or time.monotonic() - self.last_accepted < stall:
+            return False
+        refused = ", ".join(f"{r} {n}" for r, n in sorted(self.gate.refused.items())) or "none"
+        self.stopped_because = (f"stalled: no answer to sample {self.engine.k} accepted for {stall:g} s "
+                                f"(answers refused: {refused})")
+        foreign = self.publisher_watch.present()
+        if foreign:
+            self.stopped_because += "; foreign publisher(s): " + "; ".join(f.describe() for f in foreign)
+        self.get_logger().error(self.stopped_because + "; stopping")
+        self.finished.set_result(False)
+        return True
 
     def peers_ready(self) -> bool:
         """Every reader the run waits for has *matched* this simulator's publishers (a matched reliable
@@ -289,12 +325,17 @@ class SimNode(TwinNode):
                     break
             except Exception:  # the context may already be shut down: nothing to wait for
                 break
+        try:
+            self.poll_publishers()  # a run shorter than the poll period still names who was there
+        except Exception:  # the context may already be shut down: the last poll stands
+            pass
         path = self.opt["stats_file"]
         if path:
             doc = {"ticks": self.engine.k, "rho_max": self.engine.rho_max, "unbounded": self.engine.unbounded,
                    "rub_periods": self.engine.rub_periods, "late_answers": self.ticks.late_answers,
                    "failsafe_engaged": self.failsafe_engaged, "superseded_answers": self.ticks.superseded,
                    "late_ticks": self.ticks.late_ticks, "input_policy": self.opt["input_policy"],
+                   "stopped_because": self.stopped_because,
                    "foreign_publishers": self.publisher_watch.summary(), **self.stats.summary(with_samples=True)}
             with open(path, "w") as fh:
                 json.dump(doc, fh)

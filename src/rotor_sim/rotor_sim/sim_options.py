@@ -5,7 +5,7 @@ options marked ``live`` may be changed while the node runs, the others are refus
 from __future__ import annotations
 
 from rotor_sim.engine.sim_engine import FAILSAFES
-from rotor_sim.ros.parameters import Option
+from rotor_sim.ros.parameters import Option, input_history_option
 from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, VELOCITY
 
 OPTIONS = (
@@ -41,8 +41,14 @@ OPTIONS = (
            -1.0, 1.0),
     Option("unbounded_rho", 10.0, "1", "r/c0 beyond which the motion is declared unbounded and stopped", 1.0, 1e6),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
+    input_history_option(),
     Option("lockstep_resend_s", 0.5, "s", "republish a sample not answered within this wall time (lockstep, "
            "and sample 0 in real time)", 0.01, 3600.0),
+    Option("stall_s", 10.0, "s", "stop the run when no answer was accepted for this long (wall) while the loop "
+           "waits for one: in lockstep, and in real time before the first answer has started the clock (e.g. every "
+           "answer refused for a foreign publisher under input_policy strict); the stats file's stopped_because "
+           "says why and rotor-twin run is not ok; 0 = wait forever (a real-time loop that has started has the "
+           "watchdog instead)", 0.0, 1e6, live=True),
     Option("wait_subscribers", 1, "1", f"start once this many nodes subscribe to {DISPLACEMENT} and "
            f"{VELOCITY} (the controller, and the monitor) and a controller publishes currents", 0, 100),
     Option("wait_answer_readers", 0, "1", f"also wait until this many nodes subscribe to {COIL_CURRENTS} (this "

@@ -25,6 +25,7 @@ from pathlib import Path
 import yaml
 from rotor_sim.analysis.linear import stability
 from rotor_sim.model.params import ROS_WILDCARD, ParameterError, TwinParams
+from rotor_sim.ros.topics import PER_SAMPLE_TOPICS, TOPICS
 
 from rotor_monitor.cli.common import (
     add_param_args,
@@ -38,6 +39,9 @@ from rotor_monitor.launch.params_file import NODES, write_params_file
 from rotor_monitor.viz.modes import MODES as RERUN_MODES
 
 BAG_DIR, RRD_FILE = "bag", "twin.rrd"
+#: what the simulator publishes once per sample: a recorded run holds each to its last sample
+SIMULATOR_TOPICS = tuple(sorted(t for t in PER_SAMPLE_TOPICS if TOPICS[t].publishers == ("rotor_sim",)))
+DRAIN_S = 30.0  # a recording monitor may take this long after the run to record the samples still queued
 INPUT_POLICIES = ("strict", "permissive")  # the simulator's input_policy
 
 
@@ -64,8 +68,9 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                              "viewer, spawn one, or off")
     parser.add_argument("--input-policy", choices=INPUT_POLICIES, default="strict",
                         help="strict (default): the simulator refuses the answers while a publisher other than the "
-                             "expected controller is on the answers' topic (the run is then not ok); permissive: "
-                             "report it only (docs/DEPLOYMENT.md)")
+                             "expected controller is on the answers' topic, the controller the samples while one other "
+                             "than the simulator is on theirs (the run is then not ok); permissive: report it only "
+                             "(docs/DEPLOYMENT.md)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,21 +100,24 @@ def prepare_out_dir(out: Path) -> Path:
 
 def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_up_s: float,
                  record: bool = True, rerun: str = "save", input_policy: str = "strict") -> dict:
-    monitor = {"summary_file": str(out / "monitor_summary.json"), "rerun": rerun,
+    monitor = {"summary_file": str(out / "monitor_summary.json"), "rerun": rerun, "drain_s": DRAIN_S if record else 0.0,
                "rerun_file": str(out / RRD_FILE) if rerun == "save" else "", "nice": 0 if lockstep else 10}
     sim = {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
            "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json"),
            "input_policy": input_policy}
-    nodes = {"rotor_sim": sim, "rotor_monitor": monitor}
+    controller = {"input_policy": input_policy}
+    nodes = {"rotor_sim": sim, "rotor_controller": controller, "rotor_monitor": monitor}
     if record:
         monitor["record_dir"] = str(out / BAG_DIR)
+        monitor["input_history"] = "keep_all"  # a flood on a topic cannot push the simulator's samples out
         # the simulator and the recording monitor read the answers: the loop starts once both have matched
         # (the controller holds its answers back until then), so no sample or answer goes unrecorded
-        sim["wait_answer_readers"] = 2
-        nodes["rotor_controller"] = {"wait_answer_readers": 2}
+        sim["wait_answer_readers"] = controller["wait_answer_readers"] = 2
         if lockstep:  # the loop does not wait for the monitor: give it 10 s of history to catch up from
             sim["qos_depth"] = monitor["qos_depth"] = 10000
-            nodes["rotor_controller"]["output_qos_depth"] = 10000
+            controller["output_qos_depth"] = 10000
+    if lockstep:  # one sample is in flight: a flood of foreign messages must not push it out of the queue
+        sim["input_history"] = controller["input_history"] = "keep_all"
     return nodes
 
 
@@ -179,6 +187,7 @@ def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out:
     sup = Supervisor(isolated_env(domain_id))
     nodes = {name: NodeProcess(name, _niced(name, lockstep, record) + node_argv(module, [params_file]),
                                out / "logs" / f"{name}.log") for name, module in NODES.items()}
+    nodes["rotor_monitor"].extra_grace_s = float(options.get("rotor_monitor", {}).get("drain_s", 0.0))
     interrupted = []
 
     def on_signal(signum, _frame):
@@ -198,7 +207,7 @@ def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out:
         for s, h in old.items():
             signal.signal(s, h)
     wall = time.monotonic() - t0
-    summary = collect(out, nodes, wall, interrupted, lockstep, duration_s)
+    summary = collect(out, nodes, wall, interrupted, lockstep, duration_s, record)
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     print_summary(summary, out)
     return 0 if summary["ok"] else 1
@@ -211,7 +220,25 @@ def _read_json(path: Path) -> dict:
         return {}
 
 
-def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bool, duration_s: float) -> dict:
+def recording_faults(out: Path, sim: dict, mon: dict, record: bool) -> list[tuple[bool, str]]:
+    """What is wrong with the recording: the monitor never finished it, or it lacks the run's end."""
+    if not record:
+        return []
+    if not mon:
+        return [(True, f"the monitor did not finish (no summary): the bag may be unfinished; "
+                       f"rotor-twin bag recover {out / BAG_DIR}")]
+    topics = (mon.get("recording") or {}).get("topics") or {}
+    published = int(sim.get("ticks", 0)) - (1 if sim.get("unbounded") else 0)  # the unbounded state is not sent
+    out = []
+    for topic in SIMULATOR_TOPICS:  # the answers' last one may be in flight at the stop
+        last = topics.get(topic, {}).get("last_k")
+        out.append((bool(sim) and (last is None or last < published),
+                    f"the bag's {topic} ends at sample {last}, the simulator published up to {published}"))
+    return out
+
+
+def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bool, duration_s: float,
+            record: bool = True) -> dict:
     sim = _read_json(out / "sim_stats.json")
     sim.pop("latencies_s", None)
     mon = _read_json(out / "monitor_summary.json")
@@ -220,12 +247,21 @@ def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bo
     sim_ok = nodes["rotor_sim"].returncode == 0 and not nodes["rotor_sim"].stopped_by_us
     foreign = foreign_publishers(sim, mon)
     refused_foreign = int((sim.get("refused") or {}).get("foreign_publisher", 0))
+    strict = sim.get("input_policy") == "strict"
     why = [reason for bad, reason in (
+        *recording_faults(out, sim, mon, record),
         (not sim_ok, "the simulator did not finish its run"), (bool(failed), f"node(s) failed: {', '.join(failed)}"),
         (bool(interrupted), "interrupted"), (bool(sim.get("unbounded")), "the motion went unbounded"),
-        (refused_foreign > 0, f"the simulator refused {refused_foreign} answers for a foreign publisher"))
+        (bool(sim.get("stopped_because")), f"the simulator stopped: {sim.get('stopped_because')}"),
+        (refused_foreign > 0, f"the simulator refused {refused_foreign} answers for a foreign publisher"),
+        (strict and bool(foreign), "foreign publisher(s) on the twin's topics (input_policy strict): "
+         + "; ".join(f"{f['node']} (GID {f['gid']}) on {f['topic']}" for f in foreign)))
         if bad]
-    return {"ok": not why, "not_ok_because": why, "mode": "lockstep" if lockstep else "real time",
+    warnings = []
+    if mon.get("conflicting_samples"):
+        warnings.append(f"the monitor received {mon['conflicting_samples']} samples again with other values (a "
+                        "second publisher): its figures may hold that publisher's samples; the simulator's are its own")
+    return {"ok": not why, "not_ok_because": why, "warnings": warnings, "mode": "lockstep" if lockstep else "real time",
             "duration_s": duration_s, "wall_s": wall, "exit_codes": codes, "failed_nodes": failed,
             "interrupted": bool(interrupted), "foreign_publishers": foreign, "simulator": sim, "monitor": mon,
             "out_dir": str(out)}
@@ -268,6 +304,8 @@ def print_summary(s: dict, out: Path) -> None:
         print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
     if s["interrupted"]:
         print("  interrupted: every node was stopped")
+    for w in s.get("warnings", []):
+        print(f"  WARNING: {w}")
     if not s["ok"]:
         print(f"  NOT OK: {'; '.join(s['not_ok_because'])}")
     print(f"  output: {out}{os.sep}")

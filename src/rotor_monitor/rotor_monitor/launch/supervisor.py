@@ -19,6 +19,8 @@ class NodeProcess:
     log: Path
     proc: subprocess.Popen | None = None
     stopped_by_us: bool = False
+    #: seconds it may take after SIGINT beyond the supervisor's grace (a recording monitor's ``drain_s``)
+    extra_grace_s: float = 0.0
 
     @property
     def returncode(self) -> int | None:
@@ -132,6 +134,8 @@ class Supervisor:
             alive = [n for n in self.nodes if n.returncode is None]
             if not alive:
                 return
+            if sig == signal.SIGINT:
+                wait += max(n.extra_grace_s for n in alive)
             for n in alive:
                 n.stopped_by_us = True
                 try:

@@ -34,6 +34,9 @@ class LoopSummary:
         self.last_t = None  # the newest stamp received
         self.runs = 0
         self._earlier_sim_time_s = 0.0  # simulated time of the runs before a restart
+        #: samples that came again with other values than the first of their stamp (a second publisher:
+        #: which one is the simulator's cannot be told, and the first was taken into the figures)
+        self.conflicts = 0
 
     @property
     def bad(self) -> int:
@@ -91,4 +94,4 @@ class LoopSummary:
                 "rub_fraction": self.rub_samples / self.total if self.total else 0.0,
                 "non_finite_samples": self.bad, "refused_samples": dict(self.refused),
                 "sim_time_s": self._earlier_sim_time_s + self._run_time_s(),
-                "simulator_runs": self.runs}
+                "simulator_runs": self.runs, "conflicting_samples": self.conflicts}

@@ -70,6 +70,10 @@ class Verdict:
     held: bool = False
 
 
+#: what :func:`sample_index` refuses: a stamp that is no sample of any run
+INDEX_REFUSALS = frozenset({"negative", "off_grid", "beyond_index"})
+
+
 def sample_index(stamp: int, period_ns: int) -> tuple[int | None, str | None]:
     """``(k, None)`` for a stamp on the control grid within the index, else ``(None, reason)``."""
     if stamp < 0:
@@ -97,11 +101,13 @@ class SampleSequence:
     """Which samples k (stamps k·T) arrived on one topic; a bit per sample.
 
     A sample is indexed when it is the newest again (a resend: a duplicate), at most ``FREE_GAP``
-    periods after the newest, or fills a hole of the current run.  A jump further ahead (up to
+    periods after the newest, or fills a hole of the current run (in front of it too, while the
+    run holds fewer than ``CONFIRM`` samples).  A jump further ahead (up to
     ``MAX_JUMP_S`` of samples), or time going back to near 0 (a restarted simulator counts again
     from k = 0), is held until ``CONFIRM`` samples in order (gaps of at most ``FREE_GAP``) follow
     it, and then indexed (the jump) or starts a new run (the restart); a sample that breaks the
-    order first sets the held ones aside.  An old sample seen before is a replay, set aside.
+    order first sets the held ones aside; while a foreign publisher is on the topic (``suspect``)
+    no jump or restart is taken at all.  An old sample seen before is a replay, set aside.
     Set-aside samples are counted by reason in ``unindexed`` and never change the bitmap, the run
     or the missing samples.  Missing samples are counted per run and summed."""
 
@@ -118,6 +124,8 @@ class SampleSequence:
         self._earlier_unique = 0
         self._earlier_missing = 0
         self._cand: _Candidate | None = None
+        #: a foreign publisher is on the topic: no jump or restart is taken (``<kind>_while_foreign``)
+        self.suspect = False
 
     @property
     def off_grid(self) -> int:
@@ -164,12 +172,19 @@ class SampleSequence:
             return self._hold("jump", k, payload)
         if k > last or (k >= self.first_k and not self._seen(k)):
             return Verdict(released=[self._index(k, payload)])
+        if k < self.first_k and last - self.first_k < CONFIRM:
+            # a run that young began before the first sample that came (e.g. a message stamped a
+            # little ahead, sent before the simulator's first): an earlier sample fills in front
+            return Verdict(released=[self._index(k, payload)])
         if k <= RESTART_NEAR_ZERO:
             return self._hold("restart", k, payload)
         self.refuse("replayed")
         return Verdict(refused="replayed")
 
     def _hold(self, kind: str, k: int, payload) -> Verdict:
+        if self.suspect:  # samples in order that confirm it could all be the foreign publisher's
+            self.refuse(f"{kind}_while_foreign")
+            return Verdict(refused=f"{kind}_while_foreign")
         self._cand = _Candidate(kind, k, payload)
         return Verdict(held=True)
 
@@ -235,6 +250,7 @@ class TopicRecorder:
 
     def __init__(self, writer: BagWriter | None, period_ns: int, periodic: Iterable[str] = PER_SAMPLE_TOPICS):
         self.writer = writer
+        self.indexed = 0  # samples indexed so far, all topics (a new one: the run's recording goes on)
         self.period_ns = period_ns
         self.periodic = frozenset(periodic)
         self.types: dict[str, str] = {}
@@ -255,6 +271,8 @@ class TopicRecorder:
             self.foreign_now.add(topic)
         else:
             self.foreign_now.discard(topic)
+        if topic in self.sequences:
+            self.sequences[topic].suspect = present_now
 
     def add_topic(self, topic: str, msg_type: str, qos_profiles: list[dict] | None = None,
                   publishers: list[dict] | None = None) -> None:
@@ -272,8 +290,9 @@ class TopicRecorder:
             extra = {PUBLISHERS_KEY: json.dumps(publishers, separators=(",", ":"))} if publishers is not None else None
             self.writer.add_topic(topic, msg_type, qos_profiles, extra_metadata=extra)
 
-    def on_message(self, topic: str, data: bytes, recv_ns: int) -> None:
-        """One serialized message received at ``recv_ns`` (wall clock, ns since the epoch)."""
+    def on_message(self, topic: str, data: bytes, recv_ns: int) -> bool:
+        """One serialized message received at ``recv_ns`` (wall clock, ns since the epoch).  False when
+        its stamp cannot be parsed or indexed (:func:`sample_index`): no sample of the run."""
         self.received[topic] += 1
         self.bytes[topic] += len(data)
         if topic in self.foreign_now:
@@ -285,13 +304,17 @@ class TopicRecorder:
             except ValueError:
                 self.bad += 1
         seq = self.sequences.get(topic)
+        indexable = not self.stamped[topic] or stamp is not None
         if seq is not None:
             if stamp is None:
                 seq.refuse("unparsable")
             else:
-                seq.add(stamp)
+                v = seq.add(stamp)
+                indexable = v.refused not in INDEX_REFUSALS
+                self.indexed += sum(1 for _, duplicate, _ in v.released if not duplicate)
         if self.writer is not None:  # every message is kept; a stamp MCAP cannot hold is replaced there
             self.writer.write(topic, data, recv_ns, stamp if stamp is not None else recv_ns)
+        return indexable
 
     def tick(self) -> None:
         """Call periodically: closes a chunk when the flush interval passed."""

@@ -11,6 +11,8 @@ Reasons (:data:`REASONS`):
 
 * ``length``, ``names``, ``non_finite``: the form of the message (``messages.currents_from_msg``
   raises :class:`Refused` with one of these; the sample gates check ``non_finite``).
+* ``invalid_stamp``: ``nanosec`` ≥ 1e9, not a time (``messages.stamp_is_time``; the recorder says
+  ``unparsable``).
 * ``negative_stamp``, ``off_grid``: every stamp is ``k·T`` with k ≥ 0 (``stamp_ns % T_ns == 0``).
 * ``ahead``: /amb/coil_currents: the answer is to a sample the simulator has not published yet;
   /rotor/velocity: stamped more than one period after the newest displacement (the simulator
@@ -24,16 +26,17 @@ Reasons (:data:`REASONS`):
   when ``amb.saturate``).
 * ``displacement_range``, ``velocity_range``: see :func:`displacement_bound_m` and
   :func:`velocity_bound_m_s`.
-* ``foreign_publisher``: the simulator with ``input_policy: strict``: an answer that arrived while
-  a publisher other than the expected controllers was on /amb/coil_currents (:mod:`.publisher_watch`).
+* ``foreign_publisher``: ``input_policy: strict`` (the simulator on /amb/coil_currents, the
+  controller on the samples): a message that arrived while a publisher other than the expected
+  ones was on its topic (:mod:`.publisher_watch`), or a publisher the graph does not describe yet.
 """
 
 from __future__ import annotations
 
 import math
 
-REASONS = ("length", "names", "non_finite", "negative_stamp", "off_grid", "ahead", "too_old", "current_range",
-           "displacement_range", "velocity_range", "foreign_publisher")
+REASONS = ("length", "names", "non_finite", "invalid_stamp", "negative_stamp", "off_grid", "ahead", "too_old",
+           "current_range", "displacement_range", "velocity_range", "foreign_publisher")
 #: refusals that are the loop's own lateness, not a wrong message (not counted as dropped)
 BENIGN = frozenset({"too_old"})
 

@@ -27,6 +27,11 @@ def ns_from_stamp(stamp) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def stamp_is_time(stamp) -> bool:
+    """``nanosec`` below a second: else (sec - 1, nanosec + 1e9) would read as the stamp (sec, nanosec)."""
+    return 0 <= int(stamp.nanosec) < 1_000_000_000
+
+
 def period_ns(rate_hz: float) -> int:
     """The control period in whole nanoseconds (sample k is stamped k × period)."""
     return int(round(1e9 / rate_hz))

@@ -10,6 +10,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor  # rclpy 7.1 (Jazzy): the C++ executor, cheaper per callback
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from rotor_sim.model.params import ParameterError, describe_range, field_specs
 from rotor_sim.ros.parameters import Option
@@ -17,19 +18,31 @@ from rotor_sim.ros.twin_node import TwinNode
 
 
 class _StopSignals:
-    """SIGINT and SIGTERM handlers that only take note: the spin loop checks between slices.
+    """SIGINT and SIGTERM handlers that only take note, and complete :attr:`done`, the future the
+    spin loop waits on.
 
     A handler never raises into a callback (an exception thrown through the C++ events executor
     is not a KeyboardInterrupt any more), and a signal that came while the node was being built
-    is kept until the node is up."""
+    is kept until the node is up.  The spin must end on the future, not only between slices of
+    its timeout: under a flood of messages the events executor never runs out of work, and its
+    timeout never came (a monitor that ignored SIGINT for 8 s was killed, its bag unclosed)."""
 
     def __init__(self):
         self.pending: list[int] = []
+        self.done = Future()  # set on a signal, or when the node's ``finished`` is
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
 
     def _on_signal(self, signum, _frame):
         self.pending.append(signum)
+        if not self.done.done():
+            self.done.set_result(signum)
+
+    def follow(self, finished: Future) -> None:
+        """Complete :attr:`done` when ``finished`` is (or at once, after a signal during start-up)."""
+        if self.pending and not self.done.done():
+            self.done.set_result(self.pending[0])
+        finished.add_done_callback(lambda _f: self.done.done() or self.done.set_result(None))
 
 
 def usage(prog: str, doc: str, options: Iterable[Option]) -> str:
@@ -68,10 +81,13 @@ def run_node(node_class: type[TwinNode], prog: str, doc: str, args=None) -> int:
     executor.add_node(node)
     code = 0
     finished = node.finished
+    stop.follow(finished)
     try:
         # short slices: a SIGINT/SIGTERM (also one that came during start-up) ends the loop promptly
         while rclpy.ok() and not finished.done() and not stop.pending:
-            executor.spin_until_future_complete(finished, timeout_sec=0.2)
+            executor.spin_until_future_complete(stop.done, timeout_sec=0.2)
+        while stop.pending and len(stop.pending) < 2 and rclpy.ok() and node.draining():  # a 2nd signal: now
+            executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from rotor_sim.model.params import ParameterError, TwinParams, describe_range, field_specs, from_flat
+from rotor_sim.ros.topics import INPUT_HISTORIES
 
 
 def _descriptor(desc: str, unit: str, accepted: str, lo=None, hi=None, kind=float, read_only=False):
@@ -171,3 +172,11 @@ def on_set_validator(node: Node, options: Iterable[Option], current: Callable[[]
 def _refuse(node: Node, reason: str) -> SetParametersResult:
     node.get_logger().warning(f"parameter change refused: {reason}")
     return SetParametersResult(successful=False, reason=reason)
+
+
+def input_history_option() -> Option:
+    """The ``input_history`` option, the same on every node that reads the loop's topics."""
+    return Option("input_history", "keep_last", "", "what the node's readers keep of the messages not taken yet: "
+                  "keep_last (qos_depth of them; a flood from a foreign publisher can push a real one out) or "
+                  "keep_all (none is dropped for a newer one: a flooding publisher loses only its own messages; "
+                  "rotor-twin run: in lockstep, and for a recording monitor)", choices=INPUT_HISTORIES)

@@ -18,7 +18,8 @@ What this cannot see: a foreign node that takes an expected node's name; a publi
 and goes between two polls; anything below the graph (docs/DEPLOYMENT.md, "What the twin detects,
 and what needs SROS2").  rclpy's message info carries sequence numbers but not the publisher's
 GID, so a message cannot be attributed to a publisher: a node can only refuse every message while
-a foreign publisher is present (the simulator's ``input_policy: strict``).
+a foreign publisher is present (``input_policy: strict``; between two polls a node compares the
+publisher count, :meth:`rotor_sim.ros.twin_node.TwinNode.foreign_input`).
 """
 
 from __future__ import annotations
@@ -86,6 +87,7 @@ class _Topic:
     present: dict[str, Foreign] = field(default_factory=dict)  # gid -> foreign publisher now
     pending: dict[str, float] = field(default_factory=dict)  # gid -> first seen with an unknown node
     expected_count: int = 0
+    count: int = 0  # publishers of the topic the last poll found, of any kind
 
 
 class PublisherWatch:
@@ -109,6 +111,8 @@ class PublisherWatch:
         changes: list[Change] = []
         current: set[str] = set()
         t.expected_count = 0
+        publishers = list(publishers)
+        t.count = len(publishers)
         for node, namespace, gid in publishers:
             if node == UNKNOWN_NODE:
                 since = t.pending.setdefault(gid, now)
@@ -158,6 +162,10 @@ class PublisherWatch:
     def expected_present(self, topic: str) -> bool:
         """Did the last poll find an expected publisher on ``topic``?"""
         return self.topics[topic].expected_count > 0
+
+    def publisher_count(self, topic: str) -> int:
+        """How many publishers of ``topic`` (expected, foreign or pending) the last poll found."""
+        return self.topics[topic].count
 
     def trusted(self, topic: str) -> bool:
         """Only expected publishers on ``topic``, at least one, none pending (as of the last poll)."""

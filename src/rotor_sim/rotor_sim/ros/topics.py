@@ -67,8 +67,20 @@ def msg_class(type_name: str):
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
-def qos_profile(depth: int):
-    """The QoS of every twin topic: reliable, volatile, keep-last ``depth``."""
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
+#: what a reader keeps of the messages not taken yet (the ``input_history`` option of the nodes)
+INPUT_HISTORIES = ("keep_last", "keep_all")
 
-    return QoSProfile(depth=int(depth), reliability=ReliabilityPolicy.RELIABLE)
+
+def qos_profile(depth: int, history: str = "keep_last"):
+    """The QoS of every twin topic: reliable, volatile, keep-last ``depth``.
+
+    A reader may keep all (``history="keep_all"``): then a message it has not taken yet is never
+    dropped from its queue for a newer one; the queue is bounded by DDS's resource limits and a
+    writer's messages beyond them wait in that writer's own keep-last history.  A flood from one
+    publisher then costs only that publisher's messages, never the simulator's."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    if history not in INPUT_HISTORIES:
+        raise ValueError(f"history: expected one of {', '.join(INPUT_HISTORIES)}, got {history!r}")
+    return QoSProfile(depth=int(depth), reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_ALL if history == "keep_all" else HistoryPolicy.KEEP_LAST)

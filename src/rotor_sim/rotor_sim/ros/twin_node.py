@@ -7,7 +7,8 @@ the rest goes to :meth:`TwinNode.apply_changes`) and the timer of
 :meth:`TwinNode.publish_diagnostics`.  :func:`~rotor_sim.ros.node_main.run_node` spins a node
 until :attr:`TwinNode.finished` is done and calls :meth:`TwinNode.on_exit` on the way out.
 :meth:`TwinNode.watch_publishers` follows who publishes the topics a node reads
-(:mod:`.publisher_watch`) and reports a foreign publisher on /diagnostics.
+(:mod:`.publisher_watch`) and reports a foreign publisher on /diagnostics;
+:meth:`TwinNode.foreign_input` tells whether one message may come from one.
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ from rotor_sim.model.params import TwinParams
 from rotor_sim.ros.messages import diagnostic
 from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
 from rotor_sim.ros.publisher_watch import Change, PublisherWatch, gid_hex
+
+#: a publisher count that differs from the last poll's polls the graph afresh, at most this often (s)
+FRESH_POLL_S = 0.05
 
 
 class TwinNode(Node):
@@ -64,6 +68,7 @@ class TwinNode(Node):
         ``on_change(changes)`` is called after a poll that changed something."""
         me = self.get_name()
         self.publisher_watch = PublisherWatch({t: (*names, me) for t, names in expected.items()})
+        self._fresh_polled = 0.0  # monotonic time of the last poll asked for by foreign_input
         self._watch_diag, self._watch_extra, self._watch_on_change = pub_diag, extra_values, on_change
         self._watch_said = 0.0  # monotonic time of the last status
         self.create_timer(period_s, self.poll_publishers)
@@ -89,6 +94,29 @@ class TwinNode(Node):
             self.publish_publishers()
         return changes
 
+    def foreign_input(self, topic: str) -> str | None:
+        """Why a message just received on ``topic`` may come from a foreign publisher, or None.
+
+        The graph is polled every half second; between two polls a new writer would go unseen,
+        so each call also counts the topic's publishers (``count_publishers``, about 6 µs): a count
+        that differs from the last poll's polls afresh (at most every :data:`FRESH_POLL_S`), and a
+        publisher more than the poll could describe is a reason by itself.  rclpy's message info
+        would number each writer's messages, but this rclpy's EventsExecutor fails on callbacks
+        that take it (SystemError), so a message is not attributed to its writer."""
+        w = self.publisher_watch
+        n = self.count_publishers(topic)
+        if n != w.publisher_count(topic):
+            now = time.monotonic()
+            if now - self._fresh_polled >= FRESH_POLL_S:
+                self._fresh_polled = now
+                self.poll_publishers()
+            if n > w.publisher_count(topic):
+                return f"{topic} has {n} publishers, the graph described {w.publisher_count(topic)}: one not known yet"
+        if w.foreign_present(topic):
+            return "a foreign publisher is on the graph: " + "; ".join(f.describe() for f in w.present()
+                                                                       if f.topic == topic)
+        return None
+
     def publish_publishers(self, changes: list[Change] = ()) -> None:
         """The ``<node>: publishers`` status: ERROR while a foreign publisher is present, else OK."""
         w, me = self.publisher_watch, self.get_name()
@@ -102,9 +130,14 @@ class TwinNode(Node):
             text = "no foreign publisher (" + "; ".join(c.describe() for c in changes) + ")" if changes else \
                 "no foreign publisher"
         values = {"foreign": json.dumps([f.as_dict() for f in present]), "foreign_count": len(present),
-                  "foreign_seen": len(w.seen), "watched": ",".join(sorted(w.topics)), **self._watch_extra()}
+                  "foreign_seen": len(w.seen),
+                  "watched": ",".join(sorted(w.topics)), **self._watch_extra()}
         self._watch_diag.publish(diagnostic(self.get_clock().now().to_msg(), f"{me}: publishers", me, level, text,
                                             values))
+
+    def draining(self) -> bool:
+        """Asked to stop, may the node go on taking messages a little (run_node asks every slice)?"""
+        return False
 
     def on_exit(self) -> None:
         """Called once by run_node before the node is destroyed (finish files, wait for acks)."""
