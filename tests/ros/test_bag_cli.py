@@ -4,16 +4,18 @@ refuse a truncated bag with the recovery hint; the monitor's options reach the n
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
 import pytest
 from rotor_monitor.cli import main as twin_cli
 from rotor_monitor.cli import run as cli_run
-from rotor_sim.model.params import ParameterError
+from rotor_monitor.live.loop_summary import MAX_RHO
+from rotor_sim.model.params import ParameterError, TwinParams
 from rotor_sim.ros.topics import CLOCK, DISPLACEMENT, SHAFT
 from support import rrd_tools
-from support.twin_bags import T, write_bag
+from support.twin_bags import T, sample_msgs, write_bag
 
 
 def test_run_refuses_an_existing_bag_before_starting(tmp_path, capsys):
@@ -63,10 +65,16 @@ def test_the_monitor_records_every_twin_topic_by_default():
 def test_to_rerun_converts_a_bag(tmp_path, capsys):
     write_bag(tmp_path / "bag", 400)
     assert twin_cli.main(["to-rerun", str(tmp_path / "bag"), "--out", str(tmp_path / "b.rrd")]) == 0
-    assert "400 samples" in capsys.readouterr().out
+    out = capsys.readouterr().out
     assert rrd_tools.verify(tmp_path / "b.rrd").returncode == 0
     rows = rrd_tools.rows(tmp_path / "b.rrd")
-    assert rows[("/displacement/x", "Scalars:scalars")] == rows[("/currents", "Scalars:scalars")] == 400
+    # the fixture's orbit grows with k: what lies beyond 20 air gaps is refused, as the live monitor does
+    c0 = TwinParams().amb.air_gap_m
+    inside = sum(math.hypot(m.point.x, m.point.y) <= MAX_RHO * c0
+                 for m in (sample_msgs(k)[DISPLACEMENT] for k in range(400)))
+    assert 0 < inside < 400 and rows[("/displacement/x", "Scalars:scalars")] == inside
+    assert f"({inside} samples, 400 current rows" in out and f"{400 - inside} messages not drawn" in out
+    assert rows[("/currents", "Scalars:scalars")] == 400
 
 
 def test_truncated_bag_is_refused_with_the_recovery_hint(tmp_path, capsys):

@@ -87,7 +87,9 @@ ATTACKS = {
                               (COIL_CURRENTS, currents(stamp_from_ns(k * T_NS), [1.0] * 8)),
                               (COIL_CURRENTS, wrong_names(stamp_from_ns(k * T_NS))),
                               (SHAFT, JointState(header=samples(stamp_from_ns(k * T_NS))[SHAFT].header))],
-    "velocity_ahead": lambda k: [(VELOCITY, samples(stamp_from_ns((k + 3) * T_NS), vx=0.01)[VELOCITY])],
+    # 20 samples ahead of what the attacker saw: more than one ahead of the controller's newest even when
+    # the attacker's view lags (one ahead is velocity_next: in the window, so not refused)
+    "velocity_ahead": lambda k: [(VELOCITY, samples(stamp_from_ns((k + 20) * T_NS), vx=0.01)[VELOCITY])],
     "displacement_far": lambda k: [(DISPLACEMENT, samples(stamp_from_ns((k + 1) * T_NS), x=1e3)[DISPLACEMENT])],
     # well-formed and within every window: the sample in flight again, far off (a spoofed duplicate)
     "duplicate_samples": lambda k: [(DISPLACEMENT, samples(stamp_from_ns(k * T_NS), x=5 * C0)[DISPLACEMENT])],

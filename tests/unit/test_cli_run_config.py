@@ -88,3 +88,13 @@ def test_a_recorded_run_is_ok_only_with_the_whole_run_in_its_bag(tmp_path, monit
     s = cli_run.collect(tmp_path, nodes, 1.0, [], True, 1.0)
     assert s["ok"] is (needle is None)
     assert needle is None or needle in "; ".join(s["not_ok_because"])
+
+
+def test_a_config_node_section_with_an_unknown_option_is_refused_before_any_process_starts(tmp_path):
+    from rotor_monitor.launch.params_file import write_params_file
+    from rotor_sim.model.params import ParameterError, TwinParams
+
+    cfg = write_params_file(tmp_path / "c.yaml", TwinParams(), {"rotor_sim": {"lockstep": True, "stall": 3.0}})
+    with pytest.raises(ParameterError) as err:
+        cli_run.config_node_options(cfg)
+    assert "section 'rotor_sim'" in str(err.value) and "stall (did you mean stall_s?)" in str(err.value)

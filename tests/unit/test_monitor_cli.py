@@ -91,7 +91,7 @@ def test_csv_human_summary_and_air_gap(tmp_path, capsys, orbit3):
     f = write_csv(tmp_path / "orbit.csv", {k: orbit3[k] for k in ("t", "x", "y", "phase")})
     rc, out, _ = run(capsys, "classify", f, "--air-gap", 1.2e-4)
     assert rc == 0
-    assert "class            period-3" in out
+    assert "class            periodic-3" in out
     rub = float(out.split("rub fraction")[1].split()[0])
     r = np.hypot(orbit3["x"], orbit3["y"])
     assert rub == pytest.approx(np.mean(r > 1.2e-4), abs=1e-4) and 0 < rub < 1

@@ -37,13 +37,15 @@ def test_interleaved_samples_are_each_joined_with_their_own_partner():
     assert len(j) == 0
 
 
-def test_a_resent_sample_is_joined_again_and_a_repeat_replaces_the_earlier_part():
+def test_a_resent_sample_is_joined_again_and_a_repeat_while_it_waits_is_ignored():
+    """The first part wins: a resend has its values, and a second publisher's copy, sent after it saw
+    the simulator's, comes later (tests/ros/test_hostile_publisher.py, duplicate_samples)."""
     j = StampJoin(("displacement", "velocity"), 10)
     assert j.add("displacement", 7, "d") is None
     assert j.add("velocity", 7, "v") == {"displacement": "d", "velocity": "v"}
     assert j.add("displacement", 7, "d2") is None  # the resend
-    assert j.add("displacement", 7, "d3") is None  # and once more before its velocity
-    assert j.add("velocity", 7, "v2") == {"displacement": "d3", "velocity": "v2"}
+    assert j.add("displacement", 7, "forged") is None  # another copy before its velocity
+    assert j.add("velocity", 7, "v2") == {"displacement": "d2", "velocity": "v2"}
 
 
 def test_memory_is_bounded_and_the_oldest_half_joined_sample_goes_first():

@@ -70,6 +70,7 @@ class ControllerNode(TwinNode):
                         for _ in range(2)]
         self.join = StampJoin(("displacement", "velocity"), PENDING_MAX)  # measured mode: by stamp
         self.answered = 0
+        self.early_velocities = 0  # joins held back because the velocity came before its displacement
         self.held_back = 0  # answers held while the expected readers of the answers had not matched
         self.held: list = []  # those answers, sent in order once the readers have matched
         self.readers_ready = self.opt["wait_answer_readers"] == 0
@@ -139,13 +140,26 @@ class ControllerNode(TwinNode):
         if reason:
             return self._bad(VELOCITY, reason)
         self.input.sample()
-        self._joined(self.join.add("velocity", k, (vx, vy)))
+        # before its displacement: the simulator sends the displacement first, so this one is early,
+        # a rare crossing of the two topics or a forged velocity for the next sample
+        early = self.gate.newest_displacement_ns is None or k > self.gate.newest_displacement_ns
+        self._joined(self.join.add("velocity", k, (vx, vy, early)))
 
     def _joined(self, sample) -> None:
-        """Answer a sample whose displacement and velocity are both in (``measured`` mode)."""
-        if sample is not None:
-            (stamp, x, y), (vx, vy) = sample["displacement"], sample["velocity"]
-            self.answer(stamp, x, y, vx, vy)
+        """Answer a sample whose displacement and velocity are both in (``measured`` mode).
+
+        A velocity that came before its displacement (early) is not answered with: the sample
+        waits for a velocity that comes after it, the simulator's (in lockstep a resend brings
+        one after a crossing of the topics), so a forged velocity sent for the next sample
+        cannot pair with the real displacement."""
+        if sample is None:
+            return
+        (stamp, x, y), (vx, vy, early) = sample["displacement"], sample["velocity"]
+        if early:
+            self.early_velocities += 1
+            self.join.add("displacement", ns_from_stamp(stamp), (stamp, x, y))
+            return
+        self.answer(stamp, x, y, vx, vy)
 
     # -- input health ----------------------------------------------------------------------
     def _input_topics(self) -> str:
@@ -209,7 +223,7 @@ class ControllerNode(TwinNode):
         return None
 
     def publish_diagnostics(self):
-        values = {"answered": self.answered, "held_back": self.held_back,
+        values = {"answered": self.answered, "held_back": self.held_back, "early_velocities": self.early_velocities,
                   "dropped_messages": self.dropped, "refused": self.gate.refused,
                   "mode": self.params.controller.mode, "bias_current_a": float(self.G[0]),
                   "kp_a_per_m": float(self.G[1]), "kd_as_per_m": float(self.G[2])}

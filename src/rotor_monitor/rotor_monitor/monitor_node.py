@@ -253,6 +253,7 @@ class MonitorNode(TwinNode):
 
     def publish_class(self, res, pt, pz):
         """The window's verdict on /monitor/motion, its new Poincaré points, a change on /diagnostics."""
+        self.outputs.conclusions(res, pt, pz, self.live.buf)  # and to Rerun, with the window for its spectrum
         for t, z in zip(pt, pz):
             p = PointStamped()
             p.header.stamp, p.header.frame_id = stamp_from_ns(int(round(t * 1e9))), STATE_FRAME

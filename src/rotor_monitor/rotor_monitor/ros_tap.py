@@ -182,6 +182,12 @@ class Outputs:
             st = msg.header.stamp
             self.rerun.displacement(st.sec * 1_000_000_000 + st.nanosec, msg.point.x, msg.point.y)
 
+    def conclusions(self, res, points_t, points_z, samples) -> None:
+        """What the live classifier concluded on a window (its verdict or None, its new Poincaré points,
+        its samples for the spectrum), to Rerun (:mod:`rotor_monitor.viz.conclusions`)."""
+        if self.rerun is not None:
+            self.rerun.conclusion(res, points_t, points_z, samples)
+
     def _currents(self, data: bytes) -> None:
         ns, values = self._parsed(data, cdr_fields.joint_effort)
         if ns is not None and len(values) == 4:

@@ -316,8 +316,8 @@ class SimNode(TwinNode):
     def on_exit(self):
         # a reliable reader that is behind gets the rest only while the publisher lives: wait for acks
         # for all of them (a reader that died never acknowledges): a run that reached its end gives a
-        # lagging reader 10 s to get the tail; a stopped one 4 s (the launchers' grace is 5 s)
-        deadline = time.monotonic() + (10.0 if self.finished.done() else 4.0)
+        # lagging reader ack_wait_s to get the tail; a stopped one 4 s (the launchers' grace is 5 s)
+        deadline = time.monotonic() + (self.opt["ack_wait_s"] if self.finished.done() else 4.0)
         for pub in (self.pub_clock, self.pub_disp, self.pub_vel, self.pub_shaft, self.pub_contact, self.pub_diag):
             left = deadline - time.monotonic()
             try:

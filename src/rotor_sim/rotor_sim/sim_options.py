@@ -61,6 +61,9 @@ OPTIONS = (
     Option("expected_controllers", "rotor_controller", "", f"the node names (comma-separated; a name with / is "
            f"matched with its namespace) accepted as publishers of {COIL_CURRENTS}: another one is a foreign "
            "publisher.  Releasing the fail-safe needs one of these on the graph and no other"),
+    Option("ack_wait_s", 10.0, "s", "at the end of a run, wait this long for every reader to acknowledge the "
+           "samples (a reliable reader behind the loop gets the rest only while the simulator lives; a reader "
+           "that died never acknowledges): rotor-twin run gives a recording monitor 60 s", 0.0, 3600.0),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )
 LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})

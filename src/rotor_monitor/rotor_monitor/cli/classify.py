@@ -1,6 +1,6 @@
 """Classify the motion in a recorded orbit.
 
-Classify a recorded orbit (CSV, NPZ or an MCAP bag) as periodic (period n), quasi-periodic,
+Classify a recorded orbit (CSV, NPZ or an MCAP bag) as periodic-n, quasi-periodic,
 chaotic, transient or unbounded, per sliding window and for the whole series
 (docs/CLASSIFIER.md).  The same command is `rotor-monitor classify FILE` and
 `rotor-twin classify FILE`.
@@ -22,6 +22,7 @@ from rotor_monitor.cli.common import add_command, invoke, json_safe, require_pos
 from rotor_monitor.motion.classifier import HOP_REV, WINDOW_REV, Verdict, classify_series
 from rotor_monitor.motion.series import SeriesError
 from rotor_monitor.motion.series_files import load_series
+from rotor_monitor.motion.window_vote import class_name
 
 EPILOG = (f"FILE: CSV with a header 't,x,y[,phase]' (SI units; optional columns omega, vx, vy); NPZ with arrays t, "
           f"x, y and optional phase (rad per sample), omega (rad/s), vx, vy, air_gap_m; or an MCAP bag (file or "
@@ -57,7 +58,7 @@ def _fmt(v, spec: str) -> str:
 
 def summary(path: str, n_samples: int, v: Verdict) -> str:
     """The human-readable report of a verdict."""
-    cls = f"period-{v.period}" if v.cls == "periodic" else v.cls
+    cls = class_name(v.cls, v.period)
     unit = "revolutions" if v.forced else "dominant periods"
     lines = [
         f"# {path}: {n_samples} samples, "
@@ -75,7 +76,7 @@ def summary(path: str, n_samples: int, v: Verdict) -> str:
     ]
     for w in v.windows:
         e = w.evidence
-        name = f"period-{w.period}" if w.cls == "periodic" else w.cls
+        name = class_name(w.cls, w.period)
         peaks = " ".join(f"{p.label}" for p in e.spectrum.peaks[:4])
         lines.append(f"{w.t_start:9.3f} {w.t_end:9.3f}  {name:<15} {w.confidence:4.2f} {e.cluster_count:8d} "
                      f"{_fmt(e.return_distance, '7.3f')} {_fmt(e.zero_one_K, '5.2f')} {e.broadband:9.2e} "

@@ -55,7 +55,11 @@ rotor_sim:
 
 Parameters are typed: a `double` must be written with a decimal point (`duration_s:=10.0`;
 `10` is an integer and is refused at start-up). Values outside *accepted* are refused with the
-parameter's name and this range (as in the tables below). SI units throughout; unit `1` is
+parameter's name and this range (as in the tables below). A name the node does not have (in its
+block, in `/**` or after `-p`) stops it before it starts, with the closest name it has
+(`unknown parameter(s) kp_a_per_mm (did you mean controller.kp_a_per_m?)`, exit code 2); so does
+a missing or broken file, in one line. `rotor-twin run` checks a `--config` file's node blocks the
+same way before any process starts. SI units throughout; unit `1` is
 dimensionless. The dimensionless groups of MODEL.md §2 are derived from this set, never entered
 (`rotor-twin params --preset default` prints them).
 """

@@ -14,6 +14,7 @@ recording twin.rrd (docs/RECORDING.md).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import os
@@ -41,6 +42,7 @@ from rotor_monitor.viz.modes import MODES as RERUN_MODES
 BAG_DIR, RRD_FILE = "bag", "twin.rrd"
 #: what the simulator publishes once per sample: a recorded run holds each to its last sample
 SIMULATOR_TOPICS = tuple(sorted(t for t in PER_SAMPLE_TOPICS if TOPICS[t].publishers == ("rotor_sim",)))
+ACK_WAIT_S = 60.0  # the simulator, at the run's end, waits this long for the recording monitor to have every sample
 DRAIN_S = 30.0  # a recording monitor may take this long after the run to record the samples still queued
 INPUT_POLICIES = ("strict", "permissive")  # the simulator's input_policy
 
@@ -113,9 +115,10 @@ def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_u
         # the simulator and the recording monitor read the answers: the loop starts once both have matched
         # (the controller holds its answers back until then), so no sample or answer goes unrecorded
         sim["wait_answer_readers"] = controller["wait_answer_readers"] = 2
-        if lockstep:  # the loop does not wait for the monitor: give it 10 s of history to catch up from
-            sim["qos_depth"] = monitor["qos_depth"] = 10000
-            controller["output_qos_depth"] = 10000
+        sim["ack_wait_s"] = ACK_WAIT_S  # a monitor behind the loop (lockstep, a flood) gets every sample
+        # the loop does not wait for the monitor: give it 10 s of history (at 1 kHz) to catch up from
+        sim["qos_depth"] = monitor["qos_depth"] = 10000
+        controller["output_qos_depth"] = 10000
     if lockstep:  # one sample is in flight: a flood of foreign messages must not push it out of the queue
         sim["input_history"] = controller["input_history"] = "keep_all"
     return nodes
@@ -156,6 +159,11 @@ def config_node_options(config: str | Path | None) -> dict:
         params = (section or {}).get("ros__parameters") if isinstance(section, dict) else None
         if not isinstance(params, dict):
             raise ParameterError(f"{config}: section {key!r}: expected a 'ros__parameters' mapping")
+        from rotor_sim.ros.parameters import unknown_parameters  # rclpy: only for a config with node sections
+
+        why = unknown_parameters(params, importlib.import_module(NODES[key]).OPTIONS)
+        if why:  # checked before any process starts (the node would refuse it at its start)
+            raise ParameterError(f"{config}: section {key!r}: {why}")
         out[key] = params
     return out
 
@@ -290,9 +298,9 @@ def print_summary(s: dict, out: Path) -> None:
     if mon:
         print(f"  monitor: {mon.get('samples')} samples, rub fraction {mon.get('rub_fraction', 0):.4f}")
         cls = mon.get("classification") or {}
-        if cls.get("last_class"):
-            period = f" (period {cls['last_period']})" if cls.get("last_period") else ""
-            print(f"  motion: {cls['last_class']}{period}, confidence {cls['last_confidence']:.2f}; "
+        if cls.get("class"):
+            print(f"  motion: {cls['class']}, confidence {cls['confidence']:.2f} ({cls['agreeing_windows']} of "
+                  f"{cls['voting_windows']} windows after {cls['skipped_transient_windows']} transient); "
                   f"windows {cls['window_counts']}")
     rec = mon.get("recording") or {}
     if rec.get("bag"):

@@ -20,6 +20,7 @@ from rotor_monitor.live.loop_summary import MAX_RHO
 from rotor_monitor.motion import poincare
 from rotor_monitor.motion.classifier import HOP_REV, WINDOW_REV, WindowResult, classify_window
 from rotor_monitor.motion.series import SeriesError, make_series
+from rotor_monitor.motion.window_vote import WindowVote, class_name
 
 
 class LiveClassifier:
@@ -80,18 +81,21 @@ class LiveClassifier:
 
 
 class ClassHistory:
-    """Counts the live verdicts and keeps their changes, for the run summary."""
+    """Counts the live verdicts and keeps their changes, for the run summary; its class and
+    confidence are the windows' vote, as ``rotor-monitor classify`` gives them (motion/window_vote.py)."""
 
     def __init__(self):
         self.counts: dict[str, int] = {}
         self.changes: deque[dict] = deque(maxlen=50)  # the newest changes (a long run must not grow)
         self.n_changes = 0
         self.last: WindowResult | None = None
+        self.vote = WindowVote()
 
     def add(self, res: WindowResult) -> bool:
         """Record a window's verdict; True when the class (or period) changed."""
-        key = res.cls if res.period is None else f"{res.cls}-{res.period}"
+        key = class_name(res.cls, res.period)
         self.counts[key] = self.counts.get(key, 0) + 1
+        self.vote.add(res.cls, res.period, res.confidence)
         changed = self.last is None or (self.last.cls, self.last.period) != (res.cls, res.period)
         if changed:
             self.n_changes += 1
@@ -101,7 +105,11 @@ class ClassHistory:
         return changed
 
     def summary(self) -> dict:
-        last = self.last
-        return {"last_class": last.cls if last else None, "last_period": last.period if last else None,
+        last, v = self.last, self.vote.result()
+        return {"class": v.name if v else None, "confidence": v.confidence if v else None,
+                "agreeing_windows": v.agree if v else 0, "voting_windows": v.voting if v else 0,
+                "skipped_transient_windows": v.skipped if v else 0,
+                "last_class": class_name(last.cls, last.period) if last else None,
+                "last_period": last.period if last else None,
                 "last_confidence": last.confidence if last else None, "window_counts": self.counts,
                 "changes": list(self.changes), "changes_total": self.n_changes}

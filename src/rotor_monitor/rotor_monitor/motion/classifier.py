@@ -23,6 +23,7 @@ from rotor_monitor.motion.series import MotionSeries, SeriesError, make_series
 from rotor_monitor.motion.spectrum import analyse
 from rotor_monitor.motion.tolerance import longest_period, return_tolerance
 from rotor_monitor.motion.window_rule import CLASSES, Evidence, clip01, decide, envelope, kendall_tau, unbounded_growth
+from rotor_monitor.motion.window_vote import WindowVote, class_name
 from rotor_monitor.motion.zero_one import zero_one_test
 
 __all__ = ["CLASSES", "HOP_REV", "WINDOW_REV", "Evidence", "Verdict", "WindowResult", "classify", "classify_series",
@@ -242,24 +243,16 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
         if growing is not None:
             return Verdict("unbounded", None, growing[0], "over the whole series the " + growing[1],
                            skipped_transient=0, **common)
-    skip = 0
-    while skip < len(windows) and windows[skip].cls == "transient":
-        skip += 1
+    vote = WindowVote()
+    for w in windows:
+        vote.add(w.cls, w.period, w.confidence)
+    v = vote.result()
+    skip, cls, period, conf = v.skipped, v.cls, v.period, v.confidence
     rest = windows[skip:]
     if not rest:
-        return Verdict("transient", None, float(np.mean([w.confidence for w in windows])),
-                       "every window is transient", skipped_transient=skip, **common)
-    votes = Counter(w.cls for w in rest)
-    top = max(votes.values())
-    cls = next(w.cls for w in reversed(rest) if votes[w.cls] == top)
-    agree = [w for w in rest if w.cls == cls]
-    period = None
-    if cls == "periodic":
-        pv = Counter(w.period for w in agree)
-        ptop = max(pv.values())
-        period = next(w.period for w in reversed(agree) if pv[w.period] == ptop)
-    conf = len(agree) / len(rest) * float(np.mean([w.confidence for w in agree]))
-    reason = (f"{len(agree)} of {len(rest)} windows after {skip} leading transient window(s); "
+        return Verdict("transient", None, conf, "every window is transient", skipped_transient=skip, **common)
+    agree = [w for w in rest if w.cls == cls and w.period == period]
+    reason = (f"{v.agree} of {v.voting} windows after {skip} leading transient window(s); "
               f"latest: {agree[-1].reason}")
     if cls == "periodic":
         run = []  # the latest contiguous run of windows with this period
@@ -272,7 +265,7 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
         tol = float(np.median([w.evidence.return_tolerance for w in run]))
         if drift is not None and drift > tol:
             return Verdict("quasi-periodic", None, 0.5 + 0.5 * clip01(drift / tol - 1),
-                           f"{len(agree)} of {len(rest)} windows are period-{period}, but over the series the "
+                           f"{v.agree} of {v.voting} windows are {class_name(cls, period)}, but over the series the "
                            f"section drifts {drift:.3g} (> {tol:.3g}) of the orbit radius: a rotation "
                            f"number near a ratio p/{period}", skipped_transient=skip, **common)
     return Verdict(cls, period, conf, reason, skipped_transient=skip, **common)

@@ -162,7 +162,7 @@ def decide(ev: Evidence, period: int | None) -> tuple[str, int | None, float, st
         return "transient", None, conf, f"envelope {word} {change:.3g}x monotonically (tau {ev.envelope_trend:.2f})"
     if period is None and ev.settles_to_period is not None:
         return "transient", None, 0.75, (f"not periodic over the window, but its second half is "
-                                         f"period-{ev.settles_to_period}: settling")
+                                         f"periodic-{ev.settles_to_period}: settling")
     # 4. periodic
     tol = ev.return_tolerance
     if period is not None:

@@ -69,6 +69,7 @@ from rotor_sim.jit import JIT_ENABLED
 from rotor_sim.model.groups import natural_frequency
 from rotor_sim.model.params import TwinParams
 
+from rotor_monitor.motion.window_vote import class_name
 from rotor_monitor.sweeps.dense_orbit import contact_stats
 from rotor_monitor.sweeps.scaling import revolution_tau, state_scale
 
@@ -128,7 +129,7 @@ class ReferenceLabel:
 
     @property
     def name(self) -> str:
-        return f"periodic-{self.period}" if self.kind == "periodic" else self.kind
+        return class_name(self.kind, self.period)
 
     @property
     def rub(self) -> bool:

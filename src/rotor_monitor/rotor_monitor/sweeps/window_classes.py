@@ -14,6 +14,7 @@ import math
 import numpy as np
 from rotor_sim.model.params import TwinParams
 
+from rotor_monitor.motion.window_vote import class_name as motion_class_name
 from rotor_monitor.sweeps.dense_orbit import dense_orbit
 
 #: the classifier's class names → the diagram's (``transient`` is drawn as unresolved)
@@ -24,7 +25,7 @@ _NAMES = {"quasi-periodic": "quasi-periodic", "chaotic": "chaotic", "unbounded":
 def class_name(cls: str, period: int | None) -> str:
     """The diagram's name of a classifier class (``periodic-n``; ``transient`` → ``unresolved``)."""
     if cls == "periodic":
-        return f"periodic-{period}"
+        return motion_class_name(cls, period)
     return _NAMES.get(cls, "unresolved")
 
 

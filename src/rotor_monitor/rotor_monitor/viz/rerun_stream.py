@@ -13,7 +13,13 @@ k·T), so a live run, a replay and an offline conversion of a bag give the same 
 ``/currents``                the four pole currents [A], one row per /amb/coil_currents
 ``/rub/force``               |contact force| [N], one row per /rotor/contact
 ``/rub/events``              a text row when a rub starts and when it ends
+``/rub/onset``               a marker at each rub start (its force [N]); ``/rho/rub_onset`` at 1
+``/monitor/...``             what the live classifier concludes, per window (:mod:`.conclusions`)
 ==========================  ==============================================================
+
+The time series are drawn with min/max aggregation (``SeriesLines`` ``aggregation_policy``):
+zoomed out, a pixel column shows the lowest and the highest sample it covers, so a peak of
+r/c0 or of the contact force is visible at every zoom.  The layout is :mod:`.blueprint`'s.
 
 Samples are buffered and sent with ``send_columns`` once a batch covers ``batch_s`` of
 simulated time (or ``max_wait_s`` of wall time passed), a handful of calls per batch instead
@@ -44,40 +50,19 @@ os.environ.setdefault("TELEMETRY_ENABLED", "false")
 
 import numpy as np  # noqa: E402
 import rerun as rr  # noqa: E402
-import rerun.blueprint as rrb  # noqa: E402
 
+from rotor_monitor.viz.blueprint import TIMELINE, blueprint  # noqa: E402
+from rotor_monitor.viz.conclusions import Conclusions  # noqa: E402
 from rotor_monitor.viz.modes import MODES  # noqa: E402
 
-TIMELINE = "sim_time"
+__all__ = ["APP_ID", "MODES", "TIMELINE", "RerunStream", "blueprint", "open_stream", "stop_server"]
+
 APP_ID = "rotor_twin"
 POLES = ("pole_1_pos_x", "pole_2_pos_y", "pole_3_neg_x", "pole_4_neg_y")
 MM = 1e3
 SAVE_BATCH_S = 2.0  # simulated time per batch for a .rrd file (few chunks: the footer index stays small)
 LIVE_BATCH_S = 0.25  # ... for a viewer (connect, serve, spawn): a lively display
 REFERENCE_EVERY_S = 5.0  # the air-gap lines are constant: a point pair this often draws them
-
-
-def blueprint(orbit_window_s: float = 0.5) -> rrb.Blueprint:
-    """The layout: time series on the left, the orbit and the rub events on the right."""
-    recent = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-orbit_window_s),
-                                  end=rrb.TimeRangeBoundary.cursor_relative())
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/displacement", name="x, y [mm] and air gap"),
-                rrb.TimeSeriesView(origin="/rho", name="r / c0"),
-                rrb.TimeSeriesView(origin="/currents", name="coil currents [A]"),
-            ),
-            rrb.Vertical(
-                rrb.Spatial2DView(origin="/orbit", name="orbit [mm]", time_ranges=[recent]),
-                rrb.TimeSeriesView(origin="/rub", contents="/rub/force", name="contact force [N]"),
-                rrb.TextLogView(origin="/rub/events", name="rub events"),
-                row_shares=[3, 1, 1],
-            ),
-            column_shares=[3, 2],
-        ),
-        collapse_panels=True,
-    )
 
 
 def _times(ns: list[int]) -> rr.TimeColumn:
@@ -139,10 +124,13 @@ class RerunStream:
         self._f: list[float] = []
         self._ev_t: list[int] = []
         self._ev: list[str] = []
+        self._onset_t: list[int] = []
+        self._onset_f: list[float] = []
         self._last_xy: tuple[float, float] | None = None
         self._in_rub_since: int | None = None
         self._last_send = time.monotonic()
         self._log_static()
+        self.conclusions = Conclusions(rec.log, self._send, air_gap_m)
 
     def _log_static(self) -> None:
         c0 = self.c0 * MM
@@ -152,14 +140,18 @@ class RerunStream:
                                              labels=["stator (r = c0)"]), static=True)
         log("/orbit/path", rr.LineStrips2D.from_fields(colors=[[40, 120, 220]]), static=True)
         log("/orbit/rotor", rr.Points2D.from_fields(colors=[[230, 80, 30]], radii=[-4.0]), static=True)
-        log("/displacement/x", rr.SeriesLines(names=["x"], colors=[[40, 120, 220]]), static=True)
-        log("/displacement/y", rr.SeriesLines(names=["y"], colors=[[230, 80, 30]]), static=True)
+        peaks = {"aggregation_policy": "minmax"}  # every zoom shows the extremes (module notes)
+        log("/displacement/x", rr.SeriesLines(names=["x"], colors=[[40, 120, 220]], **peaks), static=True)
+        log("/displacement/y", rr.SeriesLines(names=["y"], colors=[[230, 80, 30]], **peaks), static=True)
         log("/displacement/air_gap", rr.SeriesLines(names=["+c0", "-c0"], colors=[[128, 128, 128]] * 2),
             static=True)
-        log("/rho/value", rr.SeriesLines(names=["r/c0"], colors=[[40, 160, 80]]), static=True)
+        log("/rho/value", rr.SeriesLines(names=["r/c0"], colors=[[40, 160, 80]], **peaks), static=True)
         log("/rho/air_gap", rr.SeriesLines(names=["contact (r = c0)"], colors=[[128, 128, 128]]), static=True)
-        log("/currents", rr.SeriesLines(names=list(POLES)), static=True)
-        log("/rub/force", rr.SeriesLines(names=["|F_contact|"], colors=[[200, 40, 40]]), static=True)
+        log("/currents", rr.SeriesLines(names=list(POLES), **peaks), static=True)
+        log("/rub/force", rr.SeriesLines(names=["|F_contact|"], colors=[[200, 40, 40]], **peaks), static=True)
+        onset = rr.SeriesPoints(names=["rub onset"], colors=[[200, 40, 40]], markers=["cross"], marker_sizes=[6.0])
+        log("/rub/onset", onset, static=True)
+        log("/rho/rub_onset", onset, static=True)
 
     # -- input ----------------------------------------------------------------------------
     def displacement(self, t_ns: int, x: float, y: float) -> None:
@@ -181,10 +173,16 @@ class RerunStream:
             self._in_rub_since = t_ns
             self._ev_t.append(t_ns)
             self._ev.append(f"rub starts at t = {t_ns * 1e-9:.4f} s")
+            self._onset_t.append(t_ns)
+            self._onset_f.append(f)
         elif f == 0.0 and self._in_rub_since is not None:
             self._ev_t.append(t_ns)
             self._ev.append(f"rub ends at t = {t_ns * 1e-9:.4f} s after {(t_ns - self._in_rub_since) * 1e-6:.2f} ms")
             self._in_rub_since = None
+
+    def conclusion(self, res, points_t, points_z, samples=None) -> None:
+        """A classification window: its verdict (or None), new Poincaré points, samples (:mod:`.conclusions`)."""
+        self.conclusions.add(res, points_t, points_z, samples)
 
     def _maybe_send(self) -> None:
         span = self._disp_t[-1] - self._disp_t[0]
@@ -229,6 +227,11 @@ class RerunStream:
         if self._ev_t:
             self._send("/rub/events", self._ev_t, rr.TextLog.columns(text=self._ev, level=["WARN"] * len(self._ev)))
             self._ev_t, self._ev = [], []
+        if self._onset_t:
+            self._send("/rub/onset", self._onset_t, rr.Scalars.columns(scalars=np.asarray(self._onset_f)))
+            self._send("/rho/rub_onset", self._onset_t, rr.Scalars.columns(scalars=np.ones(len(self._onset_t))))
+            self._onset_t, self._onset_f = [], []
+        self.conclusions.flush()
 
     def _reference(self, first: int, last: int, final: bool = False) -> None:
         """The air-gap lines: a point pair at the first sample, then one every ``reference_every_s``."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import sys
 from collections.abc import Iterable
@@ -45,6 +46,13 @@ class _StopSignals:
         finished.add_done_callback(lambda _f: self.done.done() or self.done.set_result(None))
 
 
+def init_error(exc: Exception) -> str:
+    """rcl's start-up error in one line: what failed, without the C source locations."""
+    text = " ".join(str(exc).split())
+    text = text.removeprefix("failed to initialize rcl: ")
+    return re.sub(r",? at /\S+:\d+", "", text).strip().rstrip(",")
+
+
 def usage(prog: str, doc: str, options: Iterable[Option]) -> str:
     lines = [f"usage: {prog} [--help] [--ros-args --params-file FILE [-p NAME:=VALUE ...]]", "",
              (doc or "").strip(), "", "node options (ROS parameters):"]
@@ -70,7 +78,11 @@ def run_node(node_class: type[TwinNode], prog: str, doc: str, args=None) -> int:
     # comes while the node is being built waits until it is up (a node that opened files in its
     # constructor then still finishes them on the way out), and a second one cannot cut on_exit short
     stop = _StopSignals()
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # rclpy's RCLError: a missing or broken --params-file, a bad --ros-args
+        print(f"{prog}: cannot start: {init_error(exc)}", file=sys.stderr)
+        return 2
     try:
         node = node_class()
     except ParameterError as exc:

@@ -180,3 +180,34 @@ def input_history_option() -> Option:
                   "keep_last (qos_depth of them; a flood from a foreign publisher can push a real one out) or "
                   "keep_all (none is dropped for a newer one: a flooding publisher loses only its own messages; "
                   "rotor-twin run: in lockstep, and for a recording monitor)", choices=INPUT_HISTORIES)
+
+
+#: parameters rclpy declares itself, or reads from a parameters file by prefix
+ROS_OWN = frozenset({"use_sim_time", "start_type_description_service"})
+ROS_OWN_PREFIXES = ("qos_overrides.",)
+
+
+def unknown_parameters(names: Iterable[str], options: Iterable[Option]) -> str | None:
+    """The names a node with ``options`` does not have, each with the closest known one, and what it
+    accepts (one line), or None when it knows them all."""
+    import difflib
+
+    options = tuple(options)
+    known = {o.name for o in options} | {f"{s}.{f.name}" for s, f in field_specs()} | ROS_OWN
+    unknown = sorted(n for n in names if n not in known and not n.startswith(ROS_OWN_PREFIXES))
+    if not unknown:
+        return None
+    hints = []
+    for n in unknown:
+        close = difflib.get_close_matches(n, sorted(known), n=1)
+        hints.append(f"{n} (did you mean {close[0]}?)" if close else n)
+    return (f"unknown parameter(s) {', '.join(hints)}; accepted: the options {', '.join(o.name for o in options)} "
+            "and the twin parameters section.field (docs/PARAMETERS.md)")
+
+
+def refuse_unknown(node: Node, options: Iterable[Option]) -> None:
+    """Refuse, before the node starts, a parameter given to it (``--params-file``, ``-p``) that it does
+    not have: a misspelled name would otherwise be ignored silently (rclpy's default)."""
+    why = unknown_parameters(getattr(node, "_parameter_overrides", {}) or {}, options)
+    if why:
+        raise ParameterError(f"{node.get_name()}: {why}")

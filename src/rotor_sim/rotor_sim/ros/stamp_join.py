@@ -5,7 +5,9 @@ The controller needs the displacement and the velocity of a sample to answer it;
 live classifier needs the displacement, the velocity and the shaft phase.  The parts arrive in
 any order, and a part may never come (a dropped or refused message), so :class:`StampJoin`
 keeps the half-joined samples by stamp, at most ``max_pending`` of them (the oldest goes first),
-and hands out a sample once all its parts are in.  A resent sample is joined again.
+and hands out a sample once all its parts are in.  A resent sample is joined again.  A part that
+comes again while its sample waits is ignored: the first one is kept (a resend carries the same
+values; other values are a second publisher's, which sends after it saw the simulator's).
 :meth:`StampJoin.clear` forgets the half-joined samples (a restarted simulator: a new run).
 """
 
@@ -32,14 +34,14 @@ class StampJoin:
         return len(self.pending)
 
     def add(self, part: str, stamp: Hashable, value) -> dict[str, Any] | None:
-        """Part ``part`` of the sample stamped ``stamp`` arrived (a repeat replaces the earlier one).
+        """Part ``part`` of the sample stamped ``stamp`` arrived (a repeat while it waits is ignored).
         Returns the sample's parts once all are in (and forgets it), else None."""
         if part not in self.parts:
             raise KeyError(f"{part!r}: not one of {', '.join(self.parts)}")
         got = self.pending.get(stamp)
         if got is None:
             got = self.pending[stamp] = {}
-        got[part] = value
+        got.setdefault(part, value)
         if len(got) == len(self.parts):
             return self.pending.pop(stamp)
         while len(self.pending) > self.max_pending:

@@ -23,7 +23,13 @@ from rclpy.task import Future
 
 from rotor_sim.model.params import TwinParams
 from rotor_sim.ros.messages import diagnostic
-from rotor_sim.ros.parameters import Option, declare_options, declare_twin_params, on_set_validator
+from rotor_sim.ros.parameters import (
+    Option,
+    declare_options,
+    declare_twin_params,
+    on_set_validator,
+    refuse_unknown,
+)
 from rotor_sim.ros.publisher_watch import Change, PublisherWatch, gid_hex
 
 #: a publisher count that differs from the last poll's polls the graph afresh, at most this often (s)
@@ -40,6 +46,7 @@ class TwinNode(Node):
         super().__init__(node_name)
         self.params: TwinParams = declare_twin_params(self)
         self.opt: dict[str, Any] = declare_options(self, self.OPTIONS)
+        refuse_unknown(self, self.OPTIONS)
         #: done when the node has finished its work (run_node then stops spinning); never by default
         self.finished: Future = Future()
         on_set_validator(self, self.OPTIONS, lambda: self.params, self.LIVE, self.apply_changes)
