@@ -74,6 +74,10 @@ def test_to_rerun_converts_a_bag(tmp_path, capsys):
                  for m in (sample_msgs(k)[DISPLACEMENT] for k in range(400)))
     assert 0 < inside < 400 and rows[("/displacement/x", "Scalars:scalars")] == inside
     assert f"({inside} samples, 400 current rows" in out and f"{400 - inside} messages not drawn" in out
+    # as run: an existing recording is not written over, unless asked
+    assert twin_cli.main(["to-rerun", str(tmp_path / "bag"), "--out", str(tmp_path / "b.rrd")]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert twin_cli.main(["to-rerun", str(tmp_path / "bag"), "--out", str(tmp_path / "b.rrd"), "--force"]) == 0
     assert rows[("/currents", "Scalars:scalars")] == 400
 
 

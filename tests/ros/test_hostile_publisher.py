@@ -29,8 +29,8 @@ from mcap_ros2.reader import read_ros2_messages
 from rotor_controller.offline.closed_loop import simulate_sampled
 from rotor_monitor.launch.params_file import write_params_file
 from rotor_sim.model.presets import preset
-from rotor_sim.ros.messages import ns_from_stamp, period_ns
-from rotor_sim.ros.topics import COIL_CURRENTS, DISPLACEMENT, PER_SAMPLE_TOPICS, VELOCITY
+from rotor_sim.ros.messages import ns_from_stamp
+from rotor_sim.ros.topics import COIL_CURRENTS, DISPLACEMENT, PER_SAMPLE_TOPICS, VELOCITY, period_ns
 from support.ros_harness import fresh_domain_id, ros_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(300)]

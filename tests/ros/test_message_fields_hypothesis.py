@@ -34,8 +34,8 @@ from rotor_monitor.monitor_node import MonitorNode
 from rotor_monitor.record.bag_recovery import bag_files, read_messages, scan_mcap
 from rotor_monitor.record.topic_recorder import FREE_GAP, SampleSequence, sample_index
 from rotor_sim.model.params import TwinParams
-from rotor_sim.ros.messages import POLE_NAMES, period_ns
-from rotor_sim.ros.topics import COIL_CURRENTS, DISPLACEMENT, SHAFT, TOPICS, VELOCITY, msg_class
+from rotor_sim.ros.messages import POLE_NAMES
+from rotor_sim.ros.topics import COIL_CURRENTS, DISPLACEMENT, SHAFT, TOPICS, VELOCITY, msg_class, period_ns
 from rotor_sim.sim_node import SimNode
 from support.ros_harness import CONTROLLER, MONITOR, SIM, fresh_domain_id, ros_env
 

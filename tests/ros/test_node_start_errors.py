@@ -23,7 +23,8 @@ def start(module: str, params_file, tmp_path) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("node", sorted(NODES))
 def test_a_misspelled_parameter_stops_the_node_with_its_name(node, tmp_path):
     path = write_params_file(tmp_path / "p.yaml", TwinParams(), {node: {"qos_dpeth": 5}})
-    text = path.read_text().replace("amb.air_gap_m:", "amb.air_gapm:")  # and a twin parameter under /**
+    text = path.read_text().replace("      air_gap_m:", "      air_gapm:", 1)  # and a twin parameter under /**
+    assert "air_gapm:" in text
     path.write_text(text)
     res = start(NODES[node], path, tmp_path)
     assert res.returncode == 2, res.stderr[-2000:]

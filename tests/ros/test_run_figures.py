@@ -16,7 +16,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from rotor_monitor.viz import conclusions
 from rotor_sim.ros.topics import MOTION, PER_SAMPLE_TOPICS, POINCARE
+from support import rrd_tools
 from support.ros_harness import fresh_domain_id
 
 pytestmark = pytest.mark.ros
@@ -56,4 +58,15 @@ def test_lockstep_run_figures_are_pinned(preset, tmp_path):
         assert (t["unique_samples"], t["first_k"], t["missing"]) == (SAMPLES, 0, 0), (name, t)
         assert t["received"] == SAMPLES + t["duplicates"], (name, t)
     assert topics[POINCARE]["received"] == 608  # the section points the live classifier published
+    if preset == "default":  # a clean run raises no false alarm (no stale input at its end, no growth in run-up)
+        alarms = [ln for f in sorted((out / "logs").glob("*.log")) for ln in f.read_text().splitlines()
+                  if ln.startswith(("[ERROR]", "[WARN]"))]
+        assert alarms == [], alarms[:5]
+    # what the monitor concludes is in the recording the run saved (issue 13: Poincaré map, spectra, class)
+    rrd = out / "twin.rrd"
+    assert rrd_tools.verify(rrd).returncode == 0
+    assert {POINCARE, MOTION, conclusions.SPECTRUM} <= rrd_tools.stats_entities(rrd)
+    # one clock domain: every node stamps /diagnostics with simulated time, and every topic is in order
+    for f in (out / "bag").glob("*.mcap"):
+        assert rrd_tools.mcap_problems(f) == [], f
     assert topics[MOTION]["received"] == sum(windows.values())

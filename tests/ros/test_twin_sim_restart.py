@@ -86,18 +86,18 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
 
     # -- kill: both report stale input, naming the topic, within the bound ----------------
     n_diag = len(diag.get(DIAGNOSTICS))
-    t_kill, t_kill_wall = time.monotonic(), time.time()
+    t_kill = time.monotonic()
     ros.nodes.kill(SIM)
-    delays, stamped = {}, {}  # s after the kill: received here / stamped by the node (its wall clock)
+    delays, stamped = {}, {}  # received here, s after the kill / the report's stamp (simulated time, s)
     for hw in (CONTROLLER, MONITOR):
         assert diag.wait_for(lambda r, hw=hw: any(i >= n_diag for i, _ in inputs(r, hw, DiagnosticStatus.ERROR)),
                              10), f"{hw}: no stale ERROR on {DIAGNOSTICS}:\n" + ros.nodes.log(hw)
         i, status = inputs(diag, hw, DiagnosticStatus.ERROR)[0]
         received_at, msg = diag.get_timed(DIAGNOSTICS)[i]
         delays[hw] = round(received_at - t_kill, 3)
-        stamped[hw] = round(ns_from_stamp(msg.header.stamp) * 1e-9 - t_kill_wall, 3)
+        stamped[hw] = round(ns_from_stamp(msg.header.stamp) * 1e-9, 3)
         assert "stale" in status.message and DISPLACEMENT in status.message, status.message
-    assert max(delays.values()) <= REPORT_BOUND_S, f"received {delays} s after the kill, stamped {stamped} s after it"
+    assert max(delays.values()) <= REPORT_BOUND_S, f"received {delays} s after the kill, stamped {stamped} s (sim time)"
     assert rec.drained(COIL_CURRENTS) and rec.drained(MOTION)
     motion_run1 = len(rec.get(MOTION))
     time.sleep(1.2)  # over a second of silence: each node logs the change once and repeats the status at 1 Hz

@@ -25,7 +25,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.executors import SingleThreadedExecutor
 from rotor_sim.model.params import TwinParams
-from rotor_sim.ros.messages import POLE_NAMES, currents_msg, ns_from_stamp, period_ns, stamp_from_ns, state_msgs
+from rotor_sim.ros.messages import POLE_NAMES, currents_msg, ns_from_stamp, stamp_from_ns, state_msgs
 from rotor_sim.ros.topics import (
     CLOCK,
     COIL_CURRENTS,
@@ -35,6 +35,7 @@ from rotor_sim.ros.topics import (
     TOPICS,
     VELOCITY,
     msg_class,
+    period_ns,
     qos_profile,
 )
 from sensor_msgs.msg import JointState

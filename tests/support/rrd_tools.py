@@ -22,6 +22,13 @@ def verify(path: Path) -> subprocess.CompletedProcess:
     return rerun_cli("rrd", "verify", str(path))
 
 
+def mcap_problems(path: Path) -> list[str]:
+    """The topics ``rerun mcap check`` reports a PROBLEM for (its exit code is 0 either way)."""
+    res = rerun_cli("mcap", "check", str(path))
+    assert res.returncode == 0, res.stderr
+    return [line for line in res.stdout.splitlines() if line.startswith("PROBLEM")]
+
+
 def stats_entities(path: Path) -> set[str]:
     """The entity paths ``rerun rrd stats`` lists (section "Num chunks per entity")."""
     res = rerun_cli("rrd", "stats", str(path))

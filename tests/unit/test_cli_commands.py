@@ -185,3 +185,26 @@ def test_classify_under_both_commands(tmp_path, capsys):
     assert "--window" in one_line_error(capsys, "classify", f, "--window", "0", prog="rotor-monitor",
                                         entry=classify.main)
     assert "no such file" in one_line_error(capsys, "classify", tmp_path / "missing.csv")
+
+
+def test_replay_leaves_the_monitors_own_outputs_out_unless_asked(monkeypatch, tmp_path):
+    from rotor_monitor.cli import replay as replay_cli
+    from rotor_sim.ros.topics import MONITOR_TOPICS, TOPICS
+
+    monkeypatch.setattr(replay_cli, "topic_types", lambda bag: {t: d.type for t, d in TOPICS.items()})
+    default = replay_cli._select(tmp_path, None)
+    assert set(default) == set(TOPICS) - set(MONITOR_TOPICS) and MONITOR_TOPICS
+    assert set(replay_cli._select(tmp_path, None, monitor_outputs=True)) == set(TOPICS)
+    chosen = sorted(MONITOR_TOPICS)[:1]
+    assert list(replay_cli._select(tmp_path, chosen)) == chosen  # named: replayed
+
+
+def test_bifurcation_set_names_an_unknown_group_as_unknown():
+    from rotor_monitor.cli.bifurcation import parse_sets
+    from rotor_sim.model.params import ParameterError
+
+    with pytest.raises(ParameterError, match=r"--set 'nope=1': unknown 'nope'; accepted: .*Omega"):
+        parse_sets(["nope=1"])
+    with pytest.raises(ParameterError, match="is not a number"):
+        parse_sets(["mu=abc"])
+    assert parse_sets(["kp=0.5"]) == {"p": 0.5}

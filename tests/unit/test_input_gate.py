@@ -21,7 +21,8 @@ from rotor_sim.ros.input_gate import (
     displacement_bound_m,
     velocity_bound_m_s,
 )
-from rotor_sim.ros.messages import POLE_NAMES, currents_from_msg, period_ns
+from rotor_sim.ros.messages import POLE_NAMES, currents_from_msg
+from rotor_sim.ros.topics import period_ns
 from rotor_sim.sim_options import OPTIONS as SIM_OPTIONS
 from sensor_msgs.msg import JointState
 

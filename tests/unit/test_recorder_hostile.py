@@ -109,7 +109,8 @@ def test_negative_stamp_is_recorded_with_its_receive_time_and_set_aside(tmp_path
     assert summary["publish_time_replaced"] == 12 and summary["unindexed_total"] == 12
     assert check_bag(tmp_path, sent)["unindexed"] == summary["unindexed"]
     with open(tmp_path / "bag" / "bag_0.mcap", "rb") as fh:  # publish time = log time for the replaced ones
-        pairs = [(m.log_time, m.publish_time) for _, ch, m in make_reader(fh).iter_messages() if m.publish_time > T0]
+        pairs = [(m.log_time, m.publish_time) for _, ch, m in make_reader(fh).iter_messages()
+                 if m.publish_time > T0 and ch.topic in (DISPLACEMENT, COIL_CURRENTS)]
     assert len(pairs) == 12 and all(lt == pt for lt, pt in pairs)
 
 
@@ -277,7 +278,8 @@ def test_monitor_callbacks_refuse_without_raising_and_count_one_run_per_restart(
     node = SimpleNamespace(summary=LoopSummary(C0), period_ns=T, stamps=SampleSequence(T), growth=GrowthWatch(),
                            params=TwinParams(), opt={"classify": False}, input=SimpleNamespace(sample=lambda: None),
                            outputs=SimpleNamespace(displacement=lambda msg: None), publish_growth=lambda stamp: None,
-                           get_logger=lambda: SimpleNamespace(info=logs.append, error=logs.append), first_values={})
+                           get_logger=lambda: SimpleNamespace(info=logs.append, error=logs.append), first_values={},
+                           spin=[])
     for name in ("join", "take_displacement", "refused", "restart_windows", "on_displacement", "on_velocity",
                  "on_shaft", "check_again"):
         setattr(node, name, MethodType(getattr(MonitorNode, name), node))

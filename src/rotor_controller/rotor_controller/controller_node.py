@@ -16,11 +16,11 @@ from rotor_sim.analysis.operating_point import warm as warm_live_check
 from rotor_sim.ros.input_gate import SampleGate
 from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.log_throttle import KindThrottle
-from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp, period_ns, stamp_is_time
+from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp, stamp_is_time
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option, input_history_option
+from rotor_sim.ros.parameters import Option, input_history_option, run_end_option
 from rotor_sim.ros.stamp_join import StampJoin
-from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, TOPICS, VELOCITY, qos_profile
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, TOPICS, VELOCITY, period_ns, qos_profile
 from rotor_sim.ros.twin_node import TwinNode
 from sensor_msgs.msg import JointState
 
@@ -40,6 +40,7 @@ OPTIONS = (
            "answer is computed are answered in turn (the simulator applies each by its stamp and ignores "
            "stale ones); 1 = answer only the newest sample", 1, 100000),
     input_history_option(),
+    run_end_option(),
     Option("stale_after_s", 1.0, "s", f"report ERROR on {DIAGNOSTICS} when no displacement or velocity sample "
            "arrived for this long (wall time; only once a first sample came: before that it is waiting); keep it "
            "above the simulator's lockstep_resend_s, a normal pause in lockstep",
@@ -222,13 +223,16 @@ class ControllerNode(TwinNode):
                                f"kp={self.G[1]:g} A/m kd={self.G[2]:g} A s/m")
         return None
 
+    def sim_time_ns(self) -> int:
+        return self.gate.newest_displacement_ns or 0  # the newest sample (a restarted simulator: its run's)
+
     def publish_diagnostics(self):
         values = {"answered": self.answered, "held_back": self.held_back, "early_velocities": self.early_velocities,
                   "dropped_messages": self.dropped, "refused": self.gate.refused,
                   "mode": self.params.controller.mode, "bias_current_a": float(self.G[0]),
                   "kp_a_per_m": float(self.G[1]), "kd_as_per_m": float(self.G[2])}
         level, text = ("WARN", f"running; refused {self.dropped} input samples") if self.dropped else ("OK", "running")
-        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_controller: PD law",
+        self.pub_diag.publish(diagnostic(self.sim_stamp(), "rotor_controller: PD law",
                                          "rotor_controller", level, text, values))
         self.input.repeat()  # while stale, like every status (logged once)
 

@@ -22,10 +22,10 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rotor_sim.ros.log_throttle import KindThrottle
-from rotor_sim.ros.messages import currents_from_msg, currents_msg, diagnostic, ns_from_stamp, period_ns
+from rotor_sim.ros.messages import currents_from_msg, currents_msg, diagnostic, ns_from_stamp
 from rotor_sim.ros.node_main import run_node
 from rotor_sim.ros.parameters import Option
-from rotor_sim.ros.topics import COIL_CURRENTS, COIL_CURRENTS_RAW, DIAGNOSTICS, qos_profile
+from rotor_sim.ros.topics import COIL_CURRENTS, COIL_CURRENTS_RAW, DIAGNOSTICS, period_ns, qos_profile
 from rotor_sim.ros.twin_node import TwinNode
 from sensor_msgs.msg import JointState
 
@@ -64,7 +64,8 @@ class FaultRelay(TwinNode):
             self.invalid += 1
             self.warn.warn("invalid", f"dropped: {exc}")
             return
-        out = self.core.relay(ns_from_stamp(msg.header.stamp) // self.period_ns, currents)
+        self.newest_ns = ns_from_stamp(msg.header.stamp)
+        out = self.core.relay(self.newest_ns // self.period_ns, currents)
         if out is not None:
             self.pub.publish(currents_msg(msg.header.stamp, out))
 
@@ -77,6 +78,9 @@ class FaultRelay(TwinNode):
         self.get_logger().info(f"now delay {self.core.delay} periods, drop rate {self.core.drop_rate:g}")
         return None
 
+    def sim_time_ns(self) -> int:
+        return getattr(self, "newest_ns", 0)  # the newest answer relayed
+
     def publish_diagnostics(self):
         c = self.core
         faulty = c.delay > 0 or c.drop_rate > 0
@@ -84,7 +88,7 @@ class FaultRelay(TwinNode):
                 if faulty else "transparent")
         values = {**c.counts(), "invalid": self.invalid, "delay_periods": c.delay, "drop_rate": c.drop_rate,
                   "seed": self.opt["seed"]}
-        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "fault_relay: delay and drops",
+        self.pub_diag.publish(diagnostic(self.sim_stamp(), "fault_relay: delay and drops",
                                          "fault_relay", "WARN" if faulty else "OK", text, values))
 
 

@@ -11,13 +11,14 @@ import json
 import math
 import sys
 import time
+from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rotor_sim.ros.input_health import InputHealth
-from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, period_ns, stamp_from_ns, stamp_is_time
+from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, stamp_from_ns, stamp_is_time
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option, input_history_option
+from rotor_sim.ros.parameters import Option, input_history_option, run_end_option
 from rotor_sim.ros.publisher_watch import names
 from rotor_sim.ros.stamp_join import StampJoin
 from rotor_sim.ros.topics import (
@@ -30,6 +31,7 @@ from rotor_sim.ros.topics import (
     SHAFT,
     TOPICS,
     VELOCITY,
+    period_ns,
     qos_profile,
 )
 from rotor_sim.ros.twin_node import TwinNode
@@ -38,6 +40,7 @@ from sensor_msgs.msg import JointState
 from rotor_monitor.live.growth_watch import GrowthWatch
 from rotor_monitor.live.live_classifier import ClassHistory, LiveClassifier
 from rotor_monitor.live.loop_summary import LoopSummary
+from rotor_monitor.motion.window_vote import class_name
 from rotor_monitor.record.topic_recorder import RECORDED_TOPICS, SampleSequence, sample_index
 from rotor_monitor.ros_tap import Outputs
 from rotor_monitor.viz.modes import MODES as RERUN_MODES
@@ -49,6 +52,7 @@ OPTIONS = (
            live=True),
     Option("qos_depth", 1000, "1", "history depth of every topic (reliable QoS)", 1, 100000),
     input_history_option(),
+    run_end_option(),
     Option("summary_file", "", "", "write the run's summary (JSON) here on exit; empty = do not"),
     Option("record_dir", "", "", "record record_topics into this rosbag2 (MCAP) bag directory, which must not "
            "exist yet; empty = do not record (docs/RECORDING.md)"),
@@ -109,6 +113,8 @@ class MonitorNode(TwinNode):
         self.growth = GrowthWatch(self.opt["growth_block_periods"], self.opt["growth_window_blocks"],
                                   self.opt["growth_warn_rate"])
         self.last_report = time.monotonic()
+        #: the spin speed of the newest samples (the growth watch's window): growth during a run-up is forced
+        self.spin: deque[float] = deque(maxlen=self.opt["growth_block_periods"] * self.opt["growth_window_blocks"])
         qos = qos_profile(self.opt["qos_depth"], self.opt["input_history"])
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
         self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], lambda: DISPLACEMENT,
@@ -211,6 +217,8 @@ class MonitorNode(TwinNode):
             self.summary.refuse("shaft_malformed")
         elif not self.refused("shaft", msg.header.stamp, (msg.position[0],)):
             self.input.sample()
+            if len(msg.velocity) >= 1 and math.isfinite(msg.velocity[0]):
+                self.spin.append(float(msg.velocity[0]))
             self.join("shaft", msg.header.stamp, (msg.position[0],))
 
     def restart_windows(self) -> str:
@@ -225,10 +233,19 @@ class MonitorNode(TwinNode):
             self.joiner.clear()
         return "classifier window restarted"
 
+    def spinning_up(self) -> bool:
+        """Did the spin speed change by more than 1 % over the growth watch's window (a run-up)?"""
+        return len(self.spin) >= 2 and abs(self.spin[-1] - self.spin[0]) > 0.01 * max(abs(self.spin[-1]), 1.0)
+
     def publish_growth(self, stamp):
         """The growth watch changed state: WARN while the orbit grows exponentially, OK when it stops."""
         g = self.growth
-        if g.state == "growing":
+        if g.state == "growing" and self.spinning_up():
+            level = "OK"  # the unbalance response grows with Ω²: forced, not a loss of stability
+            text = (f"orbit growing x{g.rate:.4f} per period while the spin speed changes ({self.spin[0]:.1f} → "
+                    f"{self.spin[-1]:.1f} rad/s over the window): the forced response of a run-up")
+            self.get_logger().info(text)
+        elif g.state == "growing":
             ttc = g.periods_to_stator()
             level = "WARN"
             text = (f"orbit growing: envelope x{g.rate:.4f} per period over the last "
@@ -267,7 +284,8 @@ class MonitorNode(TwinNode):
                   "zero_one_K": ev.zero_one_K if ev.zero_one_K is not None else "none",
                   "rub_fraction": ev.rub_fraction, "rho_max": ev.rho_max, "window_start_s": res.t_start}
         stamp = stamp_from_ns(int(round(res.t_end * 1e9)))
-        msg = diagnostic(stamp, "rotor_monitor: motion class", "rotor_monitor", "OK", res.cls, values)
+        msg = diagnostic(stamp, "rotor_monitor: motion class", "rotor_monitor", "OK", class_name(res.cls, res.period),
+                         values)
         self.pub_motion.publish(msg)
         if self.history.add(res):
             level = "OK" if res.cls == "periodic" and not ev.rub_fraction else "WARN"
@@ -290,7 +308,7 @@ class MonitorNode(TwinNode):
             level, text = "WARN", f"rub: peak r/c0 = {win['peak_rho']:.3f}"
         else:
             level, text = "OK", f"no rub: peak r/c0 = {win['peak_rho']:.3f}"
-        self.pub_diag.publish(diagnostic(self.get_clock().now().to_msg(), "rotor_monitor: motion", "rotor_monitor",
+        self.pub_diag.publish(diagnostic(self.sim_stamp(), "rotor_monitor: motion", "rotor_monitor",
                                          level, text, win))
         self.input.repeat()  # while stale, like the summary (logged once)
 
@@ -298,6 +316,9 @@ class MonitorNode(TwinNode):
         super().apply_changes(candidate, opts)
         self.input.watch.stale_after_s = self.opt["stale_after_s"]
         return None
+
+    def sim_time_ns(self) -> int:
+        return (self.stamps.last_k or 0) * self.period_ns  # the newest sample of the current run
 
     def draining(self) -> bool:
         """Stopping: go on while new samples of the run still come (at most ``drain_s``): a sample

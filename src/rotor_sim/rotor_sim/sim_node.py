@@ -10,6 +10,7 @@ stamped k arrives, so a run is deterministic.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 
@@ -31,7 +32,6 @@ from rotor_sim.ros.messages import (
     currents_from_msg,
     diagnostic,
     ns_from_stamp,
-    period_ns,
     stamp_from_ns,
     stamp_is_time,
     state_msgs,
@@ -47,6 +47,7 @@ from rotor_sim.ros.topics import (
     SHAFT,
     TOPICS,
     VELOCITY,
+    period_ns,
     qos_profile,
 )
 from rotor_sim.ros.twin_node import TwinNode
@@ -98,6 +99,7 @@ class SimNode(TwinNode):
                                                     "refused": self.gate.refused.get("foreign_publisher", 0)})
         self.release_polled = 0.0  # wall time of the last fresh graph poll before releasing the fail-safe
         self.started = False  # sample 0 sent (once the peers are there)
+        self.waiting_said = time.monotonic() - 4.0  # the first "waiting for" a second after the start
         self.last_accepted = time.monotonic()  # wall time of the last answer accepted (or of the start)
         self.stopped_because: str | None = None  # why the run stopped before its end, if it did
         self.create_timer(0.02, self.resend)
@@ -118,6 +120,23 @@ class SimNode(TwinNode):
         for pub, topic in self.sample_pubs:
             pub.publish(msgs[topic])
 
+    def sim_time_ns(self) -> int:
+        return self.engine.k * self.period_ns
+
+    def write_progress(self) -> None:
+        """The simulated time reached, for a progress bar (``progress_file``; written whole, then renamed)."""
+        path = self.opt["progress_file"]
+        if not path:
+            return
+        try:
+            tmp = f"{path}.tmp"
+            with open(tmp, "w") as fh:
+                json.dump({"sim_time_s": self.engine.k * self.params.control_period_s,
+                           "duration_s": self.opt["duration_s"], "unbounded": self.engine.unbounded}, fh)
+            os.replace(tmp, path)
+        except OSError as exc:  # a full disk must not stop the loop
+            self.warn.warn("progress_file", f"progress_file {path}: {exc}")
+
     def publish_diagnostics(self):
         e = self.engine
         level, msg = "OK", "running"
@@ -131,6 +150,7 @@ class SimNode(TwinNode):
         values = {"sim_time_s": e.k * self.params.control_period_s, "rho": e.rho, "rho_max": e.rho_max,
                   "failsafe": self.failsafe_on, "failsafe_engaged": self.failsafe_engaged,
                   "late_answers": self.ticks.late_answers, **self.stats.summary()}
+        self.write_progress()
         self.pub_diag.publish(diagnostic(stamp_from_ns(e.k * self.period_ns), "rotor_sim: simulator", "rotor_sim",
                                          level, msg, values))
 
@@ -288,9 +308,20 @@ class SimNode(TwinNode):
         recorders = max(self.opt["wait_answer_readers"] - 1, 0)  # the readers of the answers but this one
         state = min(self.pub_disp.get_subscription_count(), self.pub_vel.get_subscription_count())
         rest = min(p.get_subscription_count() for p in (self.pub_clock, self.pub_shaft, self.pub_contact))
-        return (state >= self.opt["wait_subscribers"] and rest >= recorders
-                and self.count_publishers(COIL_CURRENTS) >= 1
-                and self.count_subscribers(COIL_CURRENTS) >= self.opt["wait_answer_readers"])
+        answers = self.count_publishers(COIL_CURRENTS)
+        readers = self.count_subscribers(COIL_CURRENTS)
+        missing = [what for short, what in (
+            (state < self.opt["wait_subscribers"], f"{self.opt['wait_subscribers']} subscriber(s) matched on "
+             f"{DISPLACEMENT} and {VELOCITY} (have {state}: the controller, and the monitor)"),
+            (rest < recorders, f"{recorders} recorder(s) matched on every per-sample topic (have {rest})"),
+            (answers < 1, f"a publisher on {COIL_CURRENTS} (a controller; have {answers})"),
+            (readers < self.opt["wait_answer_readers"],
+             f"{self.opt['wait_answer_readers']} reader(s) of {COIL_CURRENTS} (have {readers})")) if short]
+        now = time.monotonic()
+        if missing and now - self.waiting_said >= 5.0:  # a node started alone says what it waits for
+            self.waiting_said = now
+            self.get_logger().info("waiting for " + "; ".join(missing) + " (wait_subscribers, wait_answer_readers)")
+        return not missing
 
     def apply_changes(self, candidate, opts):
         ramp = opts.get("speed_ramp_rad_s2", self.opt["speed_ramp_rad_s2"])

@@ -64,6 +64,8 @@ OPTIONS = (
     Option("ack_wait_s", 10.0, "s", "at the end of a run, wait this long for every reader to acknowledge the "
            "samples (a reliable reader behind the loop gets the rest only while the simulator lives; a reader "
            "that died never acknowledges): rotor-twin run gives a recording monitor 60 s", 0.0, 3600.0),
+    Option("progress_file", "", "", "write the simulated time reached (JSON: sim_time_s, duration_s) here once a "
+           "second, for a progress bar (rotor-twin run on a terminal); empty = do not"),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )
 LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})

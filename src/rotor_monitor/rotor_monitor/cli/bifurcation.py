@@ -54,7 +54,11 @@ def parse_sets(items: list[str]) -> dict[str, float]:
         if not eq:
             raise ParameterError(f"--set: expected GROUP=VALUE, got {it!r}")
         try:
-            out[group_name(name.strip())] = float(val)
+            group = group_name(name.strip())
+        except ParameterError as exc:  # it speaks of --param: say --set
+            raise ParameterError(str(exc).replace("--param:", f"--set {it!r}:", 1)) from None
+        try:
+            out[group] = float(val)
         except ValueError:
             raise ParameterError(f"--set {name}: {val!r} is not a number") from None
     return out

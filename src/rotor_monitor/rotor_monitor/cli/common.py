@@ -32,8 +32,9 @@ INPUT_ERRORS = (ParameterError, SeriesError, BagReadError)
 def add_param_args(parser: argparse.ArgumentParser) -> None:
     """``--preset NAME`` or ``--config FILE``."""
     g = parser.add_mutually_exclusive_group()
-    g.add_argument("--preset", default=None, choices=list(PRESETS),
-                   help="named preset (default: 'default')")
+    g.add_argument("--preset", default=None, choices=list(PRESETS), metavar="NAME",
+                   help="named preset (default: 'default'): " + "; ".join(
+                       f"{name}: {text.split(':')[0].split(' (')[0]}" for name, (text, *_rest) in PRESETS.items()))
     g.add_argument("--config", metavar="FILE", default=None,
                    help="ROS 2 parameters YAML file (e.g. ros_ws/config/default.yaml); "
                         "fields it omits come from the default preset")

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import threading
 import time
 from pathlib import Path
 
 from rotor_sim.model.params import ParameterError
-from rotor_sim.ros.topics import CLOCK
+from rotor_sim.ros.topics import CLOCK, MONITOR_TOPICS
 
 from rotor_monitor.cli.common import require_positive, require_range
 from rotor_monitor.record.bag_recovery import read_messages, topic_types
@@ -29,6 +30,9 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", help="bag directory")
     parser.add_argument("--rate", type=float, default=1.0, metavar="R", help="speed factor (default 1)")
     parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="replay only these topics")
+    parser.add_argument("--monitor-outputs", action="store_true",
+                        help=f"also replay the monitor's own outputs ({', '.join(MONITOR_TOPICS)}; left out by "
+                             "default, so a monitor listening to the replay does not mix its own with the recorded)")
     parser.add_argument("--loop", action="store_true", help="start over at the end, until interrupted")
     parser.add_argument("--wait", type=float, default=5.0, metavar="S",
                         help="wait up to S s for a subscriber on every topic before starting (default 5)")
@@ -39,11 +43,14 @@ def run(args: argparse.Namespace) -> int:
     if not (0 <= args.wait < float("inf")):
         raise ParameterError(f"--wait: expected >= 0 s, got {args.wait}")
     require_range("--domain-id", args.domain_id, 0, 232)
-    replay(args.bag, args.rate, args.topics, args.loop, args.wait, args.domain_id)
+    replay(args.bag, args.rate, args.topics, args.loop, args.wait, args.domain_id,
+           monitor_outputs=args.monitor_outputs)
     return 0
 
 
-def _select(bag: Path, topics: list[str] | None) -> dict[str, str]:
+def _select(bag: Path, topics: list[str] | None, monitor_outputs: bool = False) -> dict[str, str]:
+    """The topics to replay: ``topics`` (all in the bag), or every topic of the bag but the monitor's
+    own outputs (unless ``monitor_outputs``)."""
     types = topic_types(bag)
     if not types:
         raise ParameterError(f"{bag}: the bag lists no topics")
@@ -52,7 +59,7 @@ def _select(bag: Path, topics: list[str] | None) -> dict[str, str]:
         if unknown:
             raise ParameterError(f"--topics: not in the bag: {', '.join(unknown)}; the bag has: {', '.join(types)}")
         return {t: types[t] for t in topics}
-    return types
+    return {t: ty for t, ty in types.items() if monitor_outputs or t not in MONITOR_TOPICS}
 
 
 def _interrupt_on(*signals) -> dict:
@@ -65,11 +72,12 @@ def _interrupt_on(*signals) -> dict:
 
 
 def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, loop: bool = False,
-           wait_s: float = 5.0, domain_id: int | None = None, qos_depth: int = 1000, quiet: bool = False) -> dict:
+           wait_s: float = 5.0, domain_id: int | None = None, qos_depth: int = 1000, quiet: bool = False,
+           monitor_outputs: bool = False) -> dict:
     """Replay ``bag``; returns ``{"published": {topic: n}, "wall_s": s, "loops": n}``."""
     require_positive("--rate", rate, "a positive factor")
     bag = Path(bag)
-    selected = _select(bag, topics)
+    selected = _select(bag, topics, monitor_outputs)
     import rclpy
     from rclpy.context import Context
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -97,6 +105,10 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
             time.sleep(0.05)
         if wait_s > 0:
             time.sleep(min(0.5, wait_s))  # a node's other readers (of the same topics) match a moment later
+        alone = [t for t, p in pubs.items() if p.get_subscription_count() == 0]
+        if alone and not quiet:
+            print(f"rotor-twin replay: warning: nothing subscribes to {', '.join(alone)} (after --wait {wait_s:g} s): "
+                  "replaying anyway", file=sys.stderr)
         t_start = time.monotonic()
         while True:
             loops += 1

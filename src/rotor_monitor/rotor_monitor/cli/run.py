@@ -20,6 +20,7 @@ import math
 import os
 import shutil
 import signal
+import sys
 import time
 from pathlib import Path
 
@@ -39,7 +40,7 @@ from rotor_monitor.cli.common import (
 from rotor_monitor.launch.params_file import NODES, write_params_file
 from rotor_monitor.viz.modes import MODES as RERUN_MODES
 
-BAG_DIR, RRD_FILE = "bag", "twin.rrd"
+BAG_DIR, RRD_FILE, PROGRESS_FILE = "bag", "twin.rrd", ".progress.json"
 #: what the simulator publishes once per sample: a recorded run holds each to its last sample
 SIMULATOR_TOPICS = tuple(sorted(t for t in PER_SAMPLE_TOPICS if TOPICS[t].publishers == ("rotor_sim",)))
 ACK_WAIT_S = 60.0  # the simulator, at the run's end, waits this long for the recording monitor to have every sample
@@ -103,11 +104,13 @@ def prepare_out_dir(out: Path) -> Path:
 def node_options(out: Path, duration_s: float, lockstep: bool, rtf: float, run_up_s: float,
                  record: bool = True, rerun: str = "save", input_policy: str = "strict") -> dict:
     monitor = {"summary_file": str(out / "monitor_summary.json"), "rerun": rerun, "drain_s": DRAIN_S if record else 0.0,
+               "run_end_s": float(duration_s),
                "rerun_file": str(out / RRD_FILE) if rerun == "save" else "", "nice": 0 if lockstep else 10}
     sim = {"lockstep": lockstep, "duration_s": float(duration_s), "real_time_factor": float(rtf),
            "wait_subscribers": 2, "run_up_s": float(run_up_s), "stats_file": str(out / "sim_stats.json"),
+           "progress_file": str(out / PROGRESS_FILE),
            "input_policy": input_policy}
-    controller = {"input_policy": input_policy}
+    controller = {"input_policy": input_policy, "run_end_s": float(duration_s)}
     nodes = {"rotor_sim": sim, "rotor_controller": controller, "rotor_monitor": monitor}
     if record:
         monitor["record_dir"] = str(out / BAG_DIR)
@@ -203,6 +206,7 @@ def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out:
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     t0 = time.monotonic()
+    bar = Progress(out / PROGRESS_FILE, duration_s)
     try:
         for name in NODES:
             sup.start(nodes[name])
@@ -210,8 +214,10 @@ def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out:
         sim = nodes["rotor_sim"]
         while not interrupted and sim.returncode is None and not sup.failed() and time.monotonic() - t0 < limit:
             sup.wait_for(sim, 0.2)
+            bar.update()
     finally:
         sup.stop_all()
+        bar.close()
         for s, h in old.items():
             signal.signal(s, h)
     wall = time.monotonic() - t0
@@ -219,6 +225,33 @@ def run_twin(p: TwinParams, source: str, duration_s: float, lockstep: bool, out:
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
     print_summary(summary, out)
     return 0 if summary["ok"] else 1
+
+
+class Progress:
+    """On a terminal, the simulated seconds done of the run's total, with an ETA (from the
+    simulator's ``progress_file``); nothing otherwise."""
+
+    def __init__(self, path: Path, total_s: float):
+        self.path = path
+        self.bar = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=round(total_s, 3), unit="s sim", desc="rotor-twin run", leave=False,
+                            bar_format="{desc}: {n:.1f} of {total:.1f} simulated s {bar} {percentage:3.0f}% "
+                                       "[{elapsed} < {remaining}]")
+
+    def update(self) -> None:
+        if self.bar is not None:
+            done = _read_json(self.path).get("sim_time_s")
+            if done is not None:
+                self.bar.n = min(float(done), self.bar.total)
+                self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        self.path.unlink(missing_ok=True)
 
 
 def _read_json(path: Path) -> dict:

@@ -14,11 +14,10 @@ stored in the bag (rotor_twin.params in its custom_data).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
-from rotor_sim.model.params import ParameterError, TwinParams, from_dict
+from rotor_sim.model.params import ParameterError, TwinParams
 from rotor_sim.ros.stamp_join import StampJoin
 from rotor_sim.ros.topics import (
     COIL_CURRENTS,
@@ -35,7 +34,8 @@ from rotor_sim.ros.topics import (
 from rotor_monitor.cli.common import require_positive
 from rotor_monitor.live.live_classifier import LiveClassifier
 from rotor_monitor.live.loop_summary import refusal
-from rotor_monitor.record.bag_recovery import bag_metadata, read_messages
+from rotor_monitor.record.bag_reader import bag_params as recorded_params
+from rotor_monitor.record.bag_recovery import read_messages
 from rotor_monitor.record.topic_recorder import SampleSequence, sample_index
 
 #: the topics drawn or classified, and their types
@@ -51,12 +51,15 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="revolutions between two classifications (default: the monitor's hop_rev)")
     parser.add_argument("--no-classify", action="store_true", help="draw the samples only (no class timeline, "
                         "Poincaré map or spectra)")
+    parser.add_argument("--force", action="store_true", help="write over an existing .rrd (refused otherwise)")
 
 
 def run(args: argparse.Namespace) -> int:
     bag_path = Path(args.bag)
     target = Path(args.out) if args.out else bag_path.with_suffix(".rrd") if bag_path.is_file() else \
         bag_path.parent / (bag_path.name + ".rrd")
+    if target.exists() and not args.force:
+        raise ParameterError(f"--out {target}: exists; choose another --out, or --force to write over it")
     require_positive("--window-rev", args.window_rev, "a positive number of revolutions")
     require_positive("--hop-rev", args.hop_rev, "a positive number of revolutions")
     report: dict = {}
@@ -71,14 +74,7 @@ def run(args: argparse.Namespace) -> int:
 
 def bag_params(bag: str | Path) -> TwinParams:
     """The parameter set recorded with the bag, or the defaults when it carries none."""
-    custom = bag_metadata(bag).get("custom_data") or {}
-    text = custom.get("rotor_twin.params")
-    if not text:
-        return TwinParams()
-    try:
-        return from_dict(json.loads(text))
-    except (ValueError, ParameterError):
-        return TwinParams()
+    return recorded_params(bag) or TwinParams()
 
 
 class MonitorReplay:

@@ -13,20 +13,31 @@ alike), measured from the first displacement stamp in integer nanoseconds so tha
 stamps keep their resolution.  Shaft and velocity samples are matched to the displacement by
 stamp; when some are missing, the phase (velocity) is interpolated linearly in time.
 
+A twin bag carries its parameter set (:func:`bag_params`): the air gap (for the rub fraction)
+and the control period come from it.  What a recorded run holds besides its samples is left
+out, as the monitor's recorder sets it aside: a stamp off the control grid or negative, a
+resend (the same stamp again: the first message is kept), an old stamp replayed.  A bag with
+more than one run of the simulator (time back to near 0) gives its longest run.  A truncated
+bag is refused with what is readable and the command that repairs it.
+
 A bag directory (rosbag2 layout: ``metadata.yaml`` and ``NAME_0.mcap``, ``NAME_1.mcap``, ...)
 is accepted: its ``.mcap`` files are read in the order of their split index.
 """
 
 from __future__ import annotations
 
+import json
 import re
 import warnings
 from pathlib import Path
 
 import numpy as np
-from rotor_sim.ros.topics import DISPLACEMENT, SHAFT, TOPICS, VELOCITY
+from rotor_sim.model.params import ParameterError, TwinParams, from_dict
+from rotor_sim.ros.topics import DISPLACEMENT, SHAFT, TOPICS, VELOCITY, period_ns
 
 from rotor_monitor.motion.series import SeriesError
+from rotor_monitor.record.bag_recovery import BagReadError, bag_metadata, require_complete
+from rotor_monitor.record.topic_recorder import RESTART_NEAR_ZERO, sample_index
 
 
 def mcap_files(path: Path) -> list[Path]:
@@ -91,6 +102,51 @@ def _match(t_ns: np.ndarray, rows: list, name: str, path: Path, unwrap: bool = F
     return a, b
 
 
+def bag_params(bag: str | Path) -> TwinParams | None:
+    """The parameter set recorded with a bag directory (its metadata's ``rotor_twin.params``), or None."""
+    custom = bag_metadata(bag).get("custom_data") or {}
+    text = custom.get("rotor_twin.params")
+    if not text:
+        return None
+    try:
+        return from_dict(json.loads(text))
+    except (ValueError, ParameterError):
+        return None
+
+
+def longest_run(rows: list, period_ns: int | None) -> list:
+    """The rows ``(stamp, a, b)`` of the longest run, one per stamp, in order of time: rows in arrival
+    order; a stamp off the grid (with ``period_ns``) is left out, a repeat of a stamp keeps the first,
+    time back to near 0 starts a new run, any other step back is a replay, left out."""
+    near_zero = None if period_ns is None else RESTART_NEAR_ZERO * period_ns
+    runs: list[list] = [[]]
+    seen: set[int] = set()
+    for r in rows:
+        s = r[0]
+        if period_ns is not None and sample_index(s, period_ns)[1] is not None:
+            continue
+        cur = runs[-1]
+        if s in seen:
+            continue
+        if cur and s < cur[-1][0]:
+            if near_zero is None or s > near_zero:
+                continue
+            runs.append([])
+            seen = set()
+        runs[-1].append(r)
+        seen.add(s)
+    return max(runs, key=len)
+
+
+def _first_per_stamp(rows: list, stamps: set[int]) -> list:
+    out, seen = [], set()
+    for r in rows:
+        if r[0] in stamps and r[0] not in seen:
+            seen.add(r[0])
+            out.append(r)
+    return out
+
+
 def read_bag(path) -> dict[str, np.ndarray]:
     """Arrays for :func:`rotor_monitor.motion.series.make_series` from an MCAP bag (file or directory).
 
@@ -104,14 +160,29 @@ def read_bag(path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.exists():
         raise SeriesError(f"{path}: no such file or directory")
+    files = mcap_files(path)
+    try:
+        require_complete(path)
+    except BagReadError as exc:
+        raise SeriesError(str(exc)) from None
     out: dict[str, list] = {"disp": [], "shaft": [], "vel": []}
-    for f in mcap_files(path):
+    for f in files:
         _read_one(f, out)
     if not out["disp"]:
         raise SeriesError(f"{path}: no {DISPLACEMENT} messages ({TOPICS[DISPLACEMENT].type}) in the bag")
-    t_ns = np.array([r[0] for r in out["disp"]], dtype=np.int64)
-    disp = np.array(out["disp"], dtype=np.float64)
+    params = bag_params(path) if path.is_dir() else None
+    run = longest_run(out["disp"], period_ns(params.controller.rate_hz) if params else None)
+    stamps = {r[0] for r in run}
+    out["shaft"], out["vel"] = _first_per_stamp(out["shaft"], stamps), _first_per_stamp(out["vel"], stamps)
+    for part in ("shaft", "vel"):  # a cut bag: the samples beyond the last phase or velocity cannot be matched
+        if len(out[part]) >= 2:
+            lo, hi = min(r[0] for r in out[part]), max(r[0] for r in out[part])
+            run = [r for r in run if lo <= r[0] <= hi]
+    t_ns = np.array([r[0] for r in run], dtype=np.int64)
+    disp = np.array(run, dtype=np.float64)
     data = {"t": (t_ns - t_ns[0]) * 1e-9, "x": disp[:, 1], "y": disp[:, 2]}
+    if params is not None:
+        data["air_gap_m"] = params.amb.air_gap_m
     if np.any(np.diff(t_ns) <= 0):
         return data  # make_series reports the non-monotonic time with its sample index
     shaft = _match(t_ns, out["shaft"], SHAFT, path, unwrap=True)

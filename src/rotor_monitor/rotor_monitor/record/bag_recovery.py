@@ -179,6 +179,16 @@ def recovery_hint(bag: Path) -> str:
     return f"rewrite a readable bag with: rotor-twin bag recover {bag}"
 
 
+def require_complete(bag: str | Path) -> None:
+    """Raise :class:`BagReadError`, with what is readable and the recovery command, unless every MCAP
+    file of the bag is complete."""
+    for f in bag_files(bag):
+        if not _has_footer(f):
+            rep = scan_mcap(f)
+            if not rep.complete:
+                raise BagReadError(f"{rep.describe()}; {recovery_hint(Path(bag))}", rep)
+
+
 def read_messages(bag: str | Path, topics: Iterable[str] | None = None, strict: bool = True) -> Iterator[BagMessage]:
     """Every message of a bag, in file (= arrival) order.
 
@@ -188,11 +198,7 @@ def read_messages(bag: str | Path, topics: Iterable[str] | None = None, strict: 
     bag = Path(bag)
     files = bag_files(bag)
     if strict:
-        for f in files:
-            if not _has_footer(f):
-                rep = scan_mcap(f)
-                if not rep.complete:
-                    raise BagReadError(f"{rep.describe()}; {recovery_hint(bag)}", rep)
+        require_complete(bag)
     for f in files:
         rep = ScanReport(f)
         for ch, schema, msg in walk_mcap(f, rep, topics):

@@ -1,7 +1,8 @@
 """What the monitor does with every serialized message it records.
 
 :class:`TopicRecorder` writes each message to a :class:`~.bag_writer.BagWriter` with its receive
-time as log time and its header stamp as publish time, counts what arrived per topic and
+time as log time and, for a per-sample topic, its header stamp as publish time (else the receive
+time too), counts what arrived per topic and
 finds drops: the simulator stamps sample k with k·T on every state topic, so a k that never
 arrived on a topic is a message lost (or, on /amb/coil_currents, a sample the controller did
 not answer); the newest k arriving again is a lockstep resend.  A stamp that cannot be indexed
@@ -313,7 +314,10 @@ class TopicRecorder:
                 indexable = v.refused not in INDEX_REFUSALS
                 self.indexed += sum(1 for _, duplicate, _ in v.released if not duplicate)
         if self.writer is not None:  # every message is kept; a stamp MCAP cannot hold is replaced there
-            self.writer.write(topic, data, recv_ns, stamp if stamp is not None else recv_ns)
+            # publish time: a sample's stamp (simulated time k·T); the rest (/diagnostics, /monitor/*), which
+            # several nodes stamp each at its own newest sample, the receive time: each topic stays in order
+            publish = stamp if stamp is not None and topic in self.periodic else recv_ns
+            self.writer.write(topic, data, recv_ns, publish)
         return indexable
 
     def tick(self) -> None:

@@ -2,7 +2,8 @@
 :mod:`.stale_watch`, shared by ``controller_node`` and ``monitor_node``).
 
 One status, ``<node>: input``: ERROR once when the stream goes stale (repeated by the node's
-summary while it lasts), OK once when it recovers.  Simulated time going backwards (a restarted
+summary while it lasts), OK once when it recovers; a silence after the run's last sample (the
+node's ``run_end_s``, when known) is the run's end: OK, logged once.  Simulated time going backwards (a restarted
 simulator starts again at sample 0) calls the node's ``on_new_run`` and is logged; a silence
 alone is not a new run (a lockstep resend, a replayed pause).
 """
@@ -48,15 +49,25 @@ class InputHealth:
             self.node.get_logger().info(f"simulated time went back from {newest * 1e-9:.4f} s to "
                                         f"{k * 1e-9:.4f} s (a new simulator run): {dropped}")
 
+    def ended(self) -> bool:
+        """Has the run's last sample come (the node's ``run_end_s``, when it knows it)?"""
+        end_s = float(getattr(self.node, "opt", {}).get("run_end_s", 0.0) or 0.0)
+        return end_s > 0 and self.node.sim_time_ns() >= round(end_s * 1e9) - 1
+
     def check(self) -> None:
-        """Call periodically: reports the stream going stale, once."""
+        """Call periodically: reports the stream going stale, once (at the run's end: that it ended)."""
         if self.watch.check(time.monotonic()) == "stale":
+            if self.ended():
+                text = f"input ended: the run's last sample (t = {self.node.sim_time_ns() * 1e-9:.4f} s) came"
+                self.node.get_logger().info(text)
+                self.publish("OK", text, self.watch.age(time.monotonic()))
+                return
             self.node.get_logger().error(self.stale_text())
             self.repeat()
 
     def repeat(self) -> None:
         """While the stream is stale, say so again (the node's once-a-second summary calls this)."""
-        if self.watch.state == "stale":
+        if self.watch.state == "stale" and not self.ended():
             self.publish("ERROR", self.stale_text(), self.watch.age(time.monotonic()))
 
     def stale_text(self) -> str:
@@ -66,5 +77,5 @@ class InputHealth:
         values = {"state": self.watch.state, "age_s": age if age is not None else "none",
                   "stale_after_s": self.watch.stale_after_s, "stale_count": self.watch.stale_count,
                   **self.extra_values()}
-        self.pub_diag.publish(diagnostic(self.node.get_clock().now().to_msg(), f"{self.name}: input", self.name,
+        self.pub_diag.publish(diagnostic(self.node.sim_stamp(), f"{self.name}: input", self.name,
                                          level, text, values))

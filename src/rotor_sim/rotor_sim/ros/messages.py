@@ -32,11 +32,6 @@ def stamp_is_time(stamp) -> bool:
     return 0 <= int(stamp.nanosec) < 1_000_000_000
 
 
-def period_ns(rate_hz: float) -> int:
-    """The control period in whole nanoseconds (sample k is stamped k × period)."""
-    return int(round(1e9 / rate_hz))
-
-
 def state_msgs(stamp, x: float, y: float, vx: float, vy: float, phase: float, omega: float,
                fx: float = 0.0, fy: float = 0.0) -> dict:
     """The simulator's messages of one sample, by topic: /clock, displacement (m), velocity (m/s),

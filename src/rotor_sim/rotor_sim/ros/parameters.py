@@ -211,3 +211,10 @@ def refuse_unknown(node: Node, options: Iterable[Option]) -> None:
     why = unknown_parameters(getattr(node, "_parameter_overrides", {}) or {}, options)
     if why:
         raise ParameterError(f"{node.get_name()}: {why}")
+
+
+def run_end_option() -> Option:
+    """The ``run_end_s`` option of the nodes that watch their input for silence."""
+    return Option("run_end_s", 0.0, "s", "the simulated time of the run's last sample, when it is known (rotor-twin "
+                  "run: its --duration): a silence after it is the end of the run, logged once, not stale input; "
+                  "0 = not known", 0.0, 1e9, live=True)

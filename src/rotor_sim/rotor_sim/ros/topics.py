@@ -61,6 +61,11 @@ MONITOR_TOPICS: dict[str, str] = {n: t.type for n, t in TOPICS.items() if t.publ
 PER_SAMPLE_TOPICS = frozenset(n for n, t in TOPICS.items() if t.per_sample)
 
 
+def period_ns(rate_hz: float) -> int:
+    """The control period in whole nanoseconds (sample k of every per-sample topic is stamped k × period)."""
+    return int(round(1e9 / rate_hz))
+
+
 def msg_class(type_name: str):
     """The rclpy message class of ``pkg/msg/Name`` (imports the message package)."""
     pkg, _, name = type_name.split("/")

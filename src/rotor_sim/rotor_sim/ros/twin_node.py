@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from rotor_sim.model.params import TwinParams
-from rotor_sim.ros.messages import diagnostic
+from rotor_sim.ros.messages import diagnostic, stamp_from_ns
 from rotor_sim.ros.parameters import (
     Option,
     declare_options,
@@ -51,6 +51,15 @@ class TwinNode(Node):
         self.finished: Future = Future()
         on_set_validator(self, self.OPTIONS, lambda: self.params, self.LIVE, self.apply_changes)
         self.diagnostics_timer = self.create_timer(self.diagnostics_period_s(), self.publish_diagnostics)
+
+    def sim_time_ns(self) -> int:
+        """The simulated time this node is at (ns): the stamp of the newest sample of the run it took.
+        Every stamp a twin node writes is simulated time (one clock domain: docs/TOPICS.md, "Time")."""
+        return 0
+
+    def sim_stamp(self):
+        """:meth:`sim_time_ns` as a header stamp (for /diagnostics)."""
+        return stamp_from_ns(max(int(self.sim_time_ns()), 0))
 
     def diagnostics_period_s(self) -> float:
         """Wall time between two :meth:`publish_diagnostics` (``self.opt`` is set when it is asked)."""
@@ -139,7 +148,7 @@ class TwinNode(Node):
         values = {"foreign": json.dumps([f.as_dict() for f in present]), "foreign_count": len(present),
                   "foreign_seen": len(w.seen),
                   "watched": ",".join(sorted(w.topics)), **self._watch_extra()}
-        self._watch_diag.publish(diagnostic(self.get_clock().now().to_msg(), f"{me}: publishers", me, level, text,
+        self._watch_diag.publish(diagnostic(self.sim_stamp(), f"{me}: publishers", me, level, text,
                                             values))
 
     def draining(self) -> bool:
