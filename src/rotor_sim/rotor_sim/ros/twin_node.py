@@ -114,7 +114,7 @@ class TwinNode(Node):
         """Why a message just received on ``topic`` may come from a foreign publisher, or None.
 
         The graph is polled every half second; between two polls a new writer would go unseen,
-        so each call also counts the topic's publishers (``count_publishers``, about 6 µs): a count
+        so each call also counts the topic's publishers (``count_publishers``, a graph-cache query): a count
         that differs from the last poll's polls afresh (at most every :data:`FRESH_POLL_S`), and a
         publisher more than the poll could describe is a reason by itself.  rclpy's message info
         would number each writer's messages, but this rclpy's EventsExecutor fails on callbacks
