@@ -111,7 +111,7 @@ class ControllerNode(TwinNode):
             return True
         why = self.foreign_input(topic) if self.opt["input_policy"] == "strict" else None
         if why:
-            self._bad(topic, self.gate.count("foreign_publisher", why))
+            self._bad(topic, self.gate.count(*why))
             return True
         return False
 

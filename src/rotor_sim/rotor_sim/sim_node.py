@@ -172,8 +172,8 @@ class SimNode(TwinNode):
             return
         foreign = self.foreign_input(COIL_CURRENTS) if self.strict else None
         if foreign:
-            self.gate.count("foreign_publisher", foreign)
-            self.warn.warn("foreign_publisher", f"dropped: {COIL_CURRENTS}: refused (input_policy strict): {foreign}")
+            self.gate.count(*foreign)
+            self.warn.warn(foreign[0], f"dropped: {COIL_CURRENTS}: refused (input_policy strict): {foreign[1]}")
             return
         stamp_ns = ns_from_stamp(msg.header.stamp)
         realtime = not self.opt["lockstep"]

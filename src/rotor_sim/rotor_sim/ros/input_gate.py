@@ -28,7 +28,10 @@ Reasons (:data:`REASONS`):
   :func:`velocity_bound_m_s`.
 * ``foreign_publisher``: ``input_policy: strict`` (the simulator on /amb/coil_currents, the
   controller on the samples): a message that arrived while a publisher other than the expected
-  ones was on its topic (:mod:`.publisher_watch`), or a publisher the graph does not describe yet.
+  ones was on its topic (:mod:`.publisher_watch`).
+* ``pending_publisher``: ``input_policy: strict``: a message that arrived while its topic had a
+  publisher the graph does not describe yet (a new writer's first messages; for a moment at the
+  start, the expected one's too): not a foreign publisher by itself (the run stays ok for it).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from __future__ import annotations
 import math
 
 REASONS = ("length", "names", "non_finite", "invalid_stamp", "negative_stamp", "off_grid", "ahead", "too_old",
-           "current_range", "displacement_range", "velocity_range", "foreign_publisher")
+           "current_range", "displacement_range", "velocity_range", "foreign_publisher", "pending_publisher")
 #: refusals that are the loop's own lateness, not a wrong message (not counted as dropped)
 BENIGN = frozenset({"too_old"})
 

@@ -110,13 +110,17 @@ class TwinNode(Node):
             self.publish_publishers()
         return changes
 
-    def foreign_input(self, topic: str) -> str | None:
-        """Why a message just received on ``topic`` may come from a foreign publisher, or None.
+    def foreign_input(self, topic: str) -> tuple[str, str] | None:
+        """Why a message just received on ``topic`` may come from a foreign publisher, as
+        ``(reason, text)``, or None: ``foreign_publisher`` (one is on the graph) or
+        ``pending_publisher`` (one the graph does not describe yet: a new writer's first messages,
+        an attacker's or, for a moment at the start, the expected one's).
 
         The graph is polled every half second; between two polls a new writer would go unseen,
         so each call also counts the topic's publishers (``count_publishers``, a graph-cache query): a count
         that differs from the last poll's polls afresh (at most every :data:`FRESH_POLL_S`), and a
-        publisher more than the poll could describe is a reason by itself.  rclpy's message info
+        publisher more than the poll could describe, or one whose node is not described yet
+        (pending), is a reason by itself.  rclpy's message info
         would number each writer's messages, but this rclpy's EventsExecutor fails on callbacks
         that take it (SystemError), so a message is not attributed to its writer."""
         w = self.publisher_watch
@@ -127,10 +131,13 @@ class TwinNode(Node):
                 self._fresh_polled = now
                 self.poll_publishers()
             if n > w.publisher_count(topic):
-                return f"{topic} has {n} publishers, the graph described {w.publisher_count(topic)}: one not known yet"
+                return "pending_publisher", (f"{topic} has {n} publishers, the graph described "
+                                             f"{w.publisher_count(topic)}: one not known yet")
         if w.foreign_present(topic):
-            return "a foreign publisher is on the graph: " + "; ".join(f.describe() for f in w.present()
-                                                                       if f.topic == topic)
+            return "foreign_publisher", ("a foreign publisher is on the graph: "
+                                         + "; ".join(f.describe() for f in w.present() if f.topic == topic))
+        if w.pending(topic):  # a writer whose node is not described yet: an attacker's first messages come so
+            return "pending_publisher", f"{topic}: a publisher whose node the graph does not describe yet"
         return None
 
     def publish_publishers(self, changes: list[Change] = ()) -> None:
