@@ -19,6 +19,7 @@ from rotor_monitor.record.topic_recorder import (
     CONFIRM,
     MAX_INDEX,
     TWIN_TOPICS,
+    YOUNG_RUN,
     SampleSequence,
     TopicRecorder,
     twin_bag_writer,
@@ -186,8 +187,13 @@ def test_a_forged_sample_before_the_first_starts_no_second_run():
     for k in range(1, 50):
         s.add(k * T, k)
     assert (s.runs, s.first_k, s.last_k, s.missing, s.unique) == (1, 0, 49, 0, 50)
-    old = SampleSequence(T)  # a run past its first CONFIRM samples: an earlier sample is a restart again
-    for k in range(5, 5 + CONFIRM + 1):
+    ahead = SampleSequence(T)  # forged stamps 20 ahead confirmed a jump first: the real ones still fill in front
+    for k in range(20, 20 + CONFIRM + 12):
+        ahead.add(k * T)
+    assert all(ahead.add(k * T).released == [(k, False, None)] for k in range(20))
+    assert (ahead.runs, ahead.first_k, ahead.missing) == (1, 0, 0)
+    old = SampleSequence(T)  # a run past its first YOUNG_RUN samples: an earlier sample is a restart again
+    for k in range(5, 5 + YOUNG_RUN + 1):
         old.add(k * T)
     assert old.add(0).held
 

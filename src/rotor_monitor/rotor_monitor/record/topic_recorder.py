@@ -56,6 +56,10 @@ RESTART_NEAR_ZERO = FREE_GAP  # a new run starts at k <= this (the simulator res
 MAX_JUMP_S = 600.0  # a jump ahead by more than 10 minutes of samples is never indexed
 MAX_INDEX = 1 << 27  # the bitmap's bound: k < 2^27 (16 MiB per topic; 37 h at 1 kHz)
 HELD_DUPLICATES = 64  # resends of a candidate's newest sample counted while it waits
+#: a run that holds fewer samples than this (newest - first) takes an earlier sample in front of it:
+#: forged stamps a few tens of periods ahead can come before the simulator's first ones (a restart
+#: this soon after a start is not a case: the simulator runs for longer than 64 ms)
+YOUNG_RUN = 4 * FREE_GAP
 
 
 @dataclass
@@ -103,7 +107,7 @@ class SampleSequence:
 
     A sample is indexed when it is the newest again (a resend: a duplicate), at most ``FREE_GAP``
     periods after the newest, or fills a hole of the current run (in front of it too, while the
-    run holds fewer than ``CONFIRM`` samples).  A jump further ahead (up to
+    run spans fewer than ``YOUNG_RUN`` samples).  A jump further ahead (up to
     ``MAX_JUMP_S`` of samples), or time going back to near 0 (a restarted simulator counts again
     from k = 0), is held until ``CONFIRM`` samples in order (gaps of at most ``FREE_GAP``) follow
     it, and then indexed (the jump) or starts a new run (the restart); a sample that breaks the
@@ -173,8 +177,8 @@ class SampleSequence:
             return self._hold("jump", k, payload)
         if k > last or (k >= self.first_k and not self._seen(k)):
             return Verdict(released=[self._index(k, payload)])
-        if k < self.first_k and last - self.first_k < CONFIRM:
-            # a run that young began before the first sample that came (e.g. a message stamped a
+        if k < self.first_k and last - self.first_k < YOUNG_RUN:
+            # a run that young began before the first sample that came (e.g. messages stamped a
             # little ahead, sent before the simulator's first): an earlier sample fills in front
             return Verdict(released=[self._index(k, payload)])
         if k <= RESTART_NEAR_ZERO:
