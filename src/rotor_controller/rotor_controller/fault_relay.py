@@ -51,6 +51,7 @@ class FaultRelay(TwinNode):
         self.core = AnswerDelay(self.opt["delay_periods"], self.opt["drop_rate"], self.opt["seed"],
                                 float(law_vector(self.params)[0]))
         self.invalid = 0
+        self.newest_ns = 0  # stamp of the newest answer relayed (its simulated time)
         self.warn = KindThrottle(self.get_logger())
         qos = qos_profile(self.opt["qos_depth"])
         self.pub = self.create_publisher(JointState, COIL_CURRENTS, qos)
@@ -79,7 +80,7 @@ class FaultRelay(TwinNode):
         return None
 
     def sim_time_ns(self) -> int:
-        return getattr(self, "newest_ns", 0)  # the newest answer relayed
+        return self.newest_ns
 
     def publish_diagnostics(self):
         c = self.core

@@ -34,7 +34,7 @@ from rotor_sim.ros.topics import (
 from rotor_monitor.cli.common import require_positive
 from rotor_monitor.live.live_classifier import LiveClassifier
 from rotor_monitor.live.loop_summary import refusal
-from rotor_monitor.record.bag_reader import bag_params as recorded_params
+from rotor_monitor.record.bag_reader import bag_params
 from rotor_monitor.record.bag_recovery import read_messages
 from rotor_monitor.record.topic_recorder import SampleSequence, sample_index
 
@@ -70,11 +70,6 @@ def run(args: argparse.Namespace) -> int:
           f"{rows.get('/currents', 0)} current rows, {rows.get('/rub/events', 0)} rub events, "
           f"{rows.get(MOTION, 0)} classified windows, {rows.get(POINCARE, 0)} Poincaré points{refused})")
     return 0
-
-
-def bag_params(bag: str | Path) -> TwinParams:
-    """The parameter set recorded with the bag, or the defaults when it carries none."""
-    return recorded_params(bag) or TwinParams()
 
 
 class MonitorReplay:
@@ -164,7 +159,7 @@ def convert(bag: str | Path, out: str | Path, batch_s: float = 0.0, window_rev: 
 
     bag = Path(bag)
     classes = {t: msg_class(ty) for t, ty in DRAWN.items()}
-    params = bag_params(bag)
+    params = bag_params(bag) or TwinParams()  # the set recorded with the bag, else the defaults
     default_window, default_hop, join_max = _monitor_defaults()
     messages = read_messages(bag, DRAWN)
     first = next(messages, None)  # a damaged bag raises here, before the .rrd is created

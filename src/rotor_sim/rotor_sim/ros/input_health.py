@@ -51,7 +51,7 @@ class InputHealth:
 
     def ended(self) -> bool:
         """Has the run's last sample come (the node's ``run_end_s``, when it knows it)?"""
-        end_s = float(getattr(self.node, "opt", {}).get("run_end_s", 0.0) or 0.0)
+        end_s = float(self.node.opt.get("run_end_s", 0.0))
         return end_s > 0 and self.node.sim_time_ns() >= round(end_s * 1e9) - 1
 
     def check(self) -> None:
