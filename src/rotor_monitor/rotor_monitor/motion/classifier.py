@@ -13,11 +13,12 @@ is then counted in those.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from rotor_monitor.motion import poincare
+from rotor_monitor.motion.denoise import denoise, noise_rms
 from rotor_monitor.motion.poincare import Section
 from rotor_monitor.motion.series import MotionSeries, SeriesError, make_series
 from rotor_monitor.motion.spectrum import analyse
@@ -45,6 +46,9 @@ POINTS_IN_EVIDENCE = 64
 CLUSTER_FACTOR = 2.0
 #: Settling: the first half's return distance is at least this many tolerances (§3, "Settling").
 SETTLE_FACTOR = 2.0
+#: White noise (per sample, in orbit rms radii) from which the series is denoised before it is
+#: sectioned (§2, "Denoising"): 2.5e-3 gives a raw tolerance of 0.011, above LONG_PERIOD_TOL.
+DENOISE_MIN = 2.5e-3
 
 
 @dataclass(frozen=True)
@@ -98,6 +102,23 @@ def _uniform(series: MotionSeries, slopes: np.ndarray) -> tuple[np.ndarray, floa
     return zq, h
 
 
+def _denoised(series: MotionSeries) -> tuple[MotionSeries, float]:
+    """(series to section, residual noise factor): the positions denoised (:mod:`.denoise`)
+    when the white noise exceeds DENOISE_MIN of the orbit radius and the samples are uniform,
+    else the series itself and 1."""
+    z = series.z
+    dt = np.diff(series.t)
+    h = float(np.median(dt))
+    scale = float(np.sqrt(np.mean(np.abs(z - z.mean()) ** 2)))
+    if not scale > 0 or np.max(np.abs(dt - h)) > 1e-3 * h:
+        return series, 1.0
+    sigma = noise_rms(z)
+    if sigma < DENOISE_MIN * scale:
+        return series, 1.0
+    d = denoise(z, sigma)
+    return replace(series, x=d.z.real.copy(), y=d.z.imag.copy()), d.gain
+
+
 def _rho(series: MotionSeries) -> np.ndarray | None:
     """r/c0 of every sample, None without an air gap."""
     return None if series.air_gap_m is None else np.abs(series.z) / series.air_gap_m
@@ -113,7 +134,8 @@ def _orbit_period_in_dominant(points_t: np.ndarray, m: int, f_dom: float) -> int
 
 # -- one window -----------------------------------------------------------------------------
 def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section | None = None,
-                    slopes: np.ndarray | None = None) -> WindowResult:
+                    slopes: np.ndarray | None = None, denoised: MotionSeries | None = None,
+                    noise_gain: float = 1.0) -> WindowResult:
     """Classify one window of samples.
 
     Parameters
@@ -122,10 +144,17 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     phase0 : rad, section phase (forced data only)
     section : the section of (at least) this window, optional; computed when absent
     slopes : node slopes of ``series`` (see :func:`poincare.node_slopes`), optional
+    denoised : the same samples denoised (:func:`_denoised`, §2 "Denoising"), when ``section``
+        was taken from them; None: the section is of ``series`` itself
+    noise_gain : the white noise left by the denoiser relative to the series' (``denoised`` only)
+    With ``section`` absent, the window is denoised (or not) and sectioned here.
     """
     slopes = poincare.node_slopes(series) if slopes is None else slopes
     if section is None:
-        section = poincare.section(series, phase0, slopes)
+        den, noise_gain = _denoised(series)
+        denoised = None if den is series else den
+        section = poincare.section(series if denoised is None else denoised, phase0,
+                                   slopes if denoised is None else poincare.node_slopes(denoised))
     t0, t1 = float(series.t[0]), float(series.t[-1])
     in_win = (section.t >= t0) & (section.t <= t1)
     P, Pt = section.z[in_win], section.t[in_win]
@@ -136,6 +165,11 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     if series.forced:
         f_sync = float((series.phase[-1] - series.phase[0]) / (t1 - t0) / (2 * np.pi))
     spec = analyse(zu, dt, f_sync)
+    if denoised is not None:  # the spectrum the section sees, with the noise the denoiser left
+        raw_noise = spec.noise_rms
+        spec = analyse(denoised.z, dt, f_sync)
+        left = noise_gain * raw_noise
+        spec = replace(spec, noise_rms=left, noise_share=min(1.0, (left / scale) ** 2) if scale > 0 else 0.0)
     rev_hz = f_sync if f_sync else abs(spec.dominant_hz)
     n_rev = (t1 - t0) * rev_hz if rev_hz else float(len(P))
     rho = _rho(series)
@@ -146,6 +180,8 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     err, tol = return_tolerance(spec, scale, section.interpolation_weight(in_win))
     n_max = longest_period(tol)
     per = poincare.find_period(P, scale, n_max, tol)
+    if denoised is not None and per.period is not None:  # n clusters or a multiple (§3, "Multiples")
+        per = poincare.resolve_multiple(P, scale, n_max, tol, per)
     settles = None
     if per.period is None and len(P) >= 2 * MIN_WINDOW_REV:
         # settling: the second half is periodic, the first half clearly not (docs/CLASSIFIER.md §3)
@@ -167,7 +203,7 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
         zero_one_K=None if np.isnan(K) else float(K),
         broadband=spec.broadband, spectrum=spec, scale_m=scale, envelope_m=[float(e) for e in env],
         envelope_trend=tau, rub_fraction=rub, rho_max=rho_max, settles_to_period=settles,
-        section_period=per.period)
+        section_period=per.period, denoised=denoised is not None)
     cls, period, conf, reason = decide(ev, per.period)
     if cls == "periodic" and not series.forced:
         period = _orbit_period_in_dominant(Pt, period, spec.dominant_hz)
@@ -227,9 +263,11 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
     if not hop_rev > 0:
         raise SeriesError(f"hop: expected a positive number of revolutions, got {hop_rev!r}")
     slopes = poincare.node_slopes(series)
-    section = poincare.section(series, phase0, slopes)
+    den, gain = _denoised(series)  # the section of the denoised positions (§2, "Denoising")
+    section = poincare.section(den, phase0, slopes if den is series else poincare.node_slopes(den))
     bounds = _window_bounds(series, section, float(window_rev), float(hop_rev))
-    windows = [classify_window(series.slice(i0, i1), phase0, section, slopes[i0:i1]) for i0, i1 in bounds]
+    windows = [classify_window(series.slice(i0, i1), phase0, section, slopes[i0:i1],
+                               None if den is series else den.slice(i0, i1), gain) for i0, i1 in bounds]
     rho = _rho(series)
     rub = None if rho is None else float(np.mean(rho > 1.0))
     common = dict(forced=series.forced, window_rev=float(window_rev), hop_rev=float(hop_rev), rub_fraction=rub,

@@ -263,6 +263,60 @@ def find_period(points: np.ndarray, scale: float, n_max: int, tol: float, min_re
     return PeriodResult(None, best, float("inf"), dist)
 
 
+#: Significance of the test of :func:`resolve_multiple` (per multiple tried; ≤ 11 multiples of a
+#: period 1 are tried, so a noisy period-1 orbit is called period-kn in ≤ 1 % of the windows).
+MULTIPLE_ALPHA = 1e-3
+
+
+def phase_split_f(points: np.ndarray, n: int, q: int) -> tuple[float, float]:
+    """(F, p-value) of the section split into q phases (P[k::q]) against n phases, q a multiple
+    of n: the one-way analysis of variance of the q phase means within each n phase, for
+    independent isotropic errors (complex points: two degrees of freedom per point)."""
+    from scipy.stats import f as f_dist
+
+    m = (len(points) // q) * q
+    P = points[:m]
+
+    def ss(k):
+        g = P.reshape(-1, k)
+        return float(np.sum(np.abs(g - g.mean(axis=0)) ** 2))
+
+    ss_n, ss_q = ss(n), ss(q)
+    d1, d2 = 2 * (q - n), 2 * (m - q)
+    if d2 <= 0 or ss_q <= 0:
+        return (float("inf"), 0.0) if ss_n > ss_q else (0.0, 1.0)
+    F = ((ss_n - ss_q) / d1) / (ss_q / d2)
+    return float(F), float(f_dist.sf(F, d1, d2))
+
+
+def resolve_multiple(points: np.ndarray, scale: float, n_max: int, tol: float, found: PeriodResult,
+                     min_repeats: int = 3, alpha: float = MULTIPLE_ALPHA) -> PeriodResult:
+    """On noisy sections: the period n of ``found``, or its smallest multiple q = k n whose q
+    phase means differ significantly (:func:`phase_split_f` at ``alpha``) and which passes
+    the return test too; repeated from q.  A period-q orbit whose q points lie closer together
+    than the noise's return distance passes the return test at n already (its points fall
+    within the tolerance of each other); the means of its q phases still differ by the
+    structure, while the noise on a mean shrinks with the number of its points."""
+    m = len(points)
+    res = found
+    while res.period is not None:
+        n = res.period
+        better = None
+        for q in range(2 * n, min(n_max, m // min_repeats) + 1, n):
+            if q > SHORT_PERIOD and 4 * q > m:
+                break
+            if phase_split_f(points, n, q)[1] < alpha:
+                d = return_distance(points, q) / scale
+                d_long = return_distance(points, q * max(1, (m // 2) // q)) / scale
+                if d <= tol and d_long <= tol:
+                    better = PeriodResult(q, d, d_long, res.distances)
+                break
+        if better is None:
+            return res
+        res = better
+    return res
+
+
 def cluster_count(points: np.ndarray, radius: float) -> int:
     """Number of clusters of a greedy leader clustering with the given radius.
 

@@ -33,7 +33,8 @@ def return_tolerance(spec: SpectrumResult, scale: float, weight: float = 1.0) ->
     """(e, tolerance): the estimated error of one section point and the period-return
     tolerance of a window, both in orbit rms radii (the rule at :data:`NOISE_MARGIN`).
     ``weight``: the section points' interpolation error relative to the spectrum's midpoint
-    bound (:meth:`poincare.Section.interpolation_weight`; 0 when every point falls on a sample)."""
+    bound (:meth:`poincare.Section.interpolation_weight`; 0 when every point falls on a sample).
+    On denoised samples ``spec.noise_rms`` is the noise the denoiser left (§2, "Denoising")."""
     if not scale > 0:
         return 0.0, TOL_MIN
     e = float(np.hypot(spec.noise_rms / scale, weight * spec.interpolation_error))

@@ -23,6 +23,9 @@ CLASSES = ("periodic", "quasi-periodic", "chaotic", "transient", "unbounded")
 K_CHAOTIC = 0.5
 #: With K, a chaotic window needs B >= this x the noise share (§3, "B ≥ 5 N_s with K") ...
 NOISE_BROADBAND_FACTOR = 5.0
+#: On denoised samples the factor is this (§3, "B ≥ N_s left after denoising"): the white noise
+#: the denoiser leaves lies in the kept line bins, so lines plus noise give B below it.
+DENOISED_BROADBAND_FACTOR = 1.0
 #: ... and at least this, for noise-free data (§3, "B ≥ 5 N_s with K").
 BROADBAND_MIN_CHAOS = 1e-5
 #: B >= BROADBAND_CHAOTIC at >= BROADBAND_NOISE_RATIO x the noise share is chaos alone (§3, "B alone").
@@ -68,6 +71,7 @@ class Evidence:
     rho_max: float | None
     settles_to_period: int | None = None
     section_period: int | None = None
+    denoised: bool = False  # the section and spectrum are of the denoised samples (§2, "Denoising")
 
     def to_dict(self) -> dict:
         def fin(v):
@@ -128,8 +132,9 @@ def unbounded_growth(env: np.ndarray) -> tuple[float, str] | None:
 
 def broadband_min(ev: Evidence) -> float:
     """Broadband share a chaotic window needs besides K: 5x the noise floor's share, at least
-    :data:`BROADBAND_MIN_CHAOS`."""
-    return max(BROADBAND_MIN_CHAOS, min(BROADBAND_CHAOTIC_ANY, NOISE_BROADBAND_FACTOR * ev.spectrum.noise_share))
+    :data:`BROADBAND_MIN_CHAOS` (1x the noise left, :data:`DENOISED_BROADBAND_FACTOR`, on denoised samples)."""
+    factor = DENOISED_BROADBAND_FACTOR if ev.denoised else NOISE_BROADBAND_FACTOR
+    return max(BROADBAND_MIN_CHAOS, min(BROADBAND_CHAOTIC_ANY, factor * ev.spectrum.noise_share))
 
 
 def _continuous(ev: Evidence) -> bool:
