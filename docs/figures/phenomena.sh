@@ -24,3 +24,12 @@ done
 # the same magnified window coloured by the sliding-window classifier (rotor_monitor.motion.classifier)
 $T bifurcation --preset off_quasi --param sigma --range -0.075 -0.03 --points 91 --sweep both --classes window --out $D --name bifurcation-off-sigma-zoom-window --no-progress
 $T bifurcation --preset pd_weak_quasi --param sigma --range -0.05 0.05 --points 101 --sweep both --classes window --out $D --name bifurcation-pd_weak-sigma-zoom-window --no-progress
+# waterfalls: steady-state spectra over the sigma sweep (coils off), and a recorded run-up of the
+# lockstep twin through the rub onset (the simulator's speed ramp, run_up_s), also as waterfall-runup-off_quasi.rrd
+$T waterfall --preset off_quasi --param sigma --range -0.15 1.2 --points 55 --out $D --name waterfall-off-sigma --no-progress
+$T run --preset off_quasi --run-up 10 --duration 12 --lockstep --out runs/runup-off_quasi
+$T waterfall --bag runs/runup-off_quasi/bag --out $D --name waterfall-runup-off_quasi --no-progress
+# a motor's magnetic pull (MODEL.md §5.1): the field current I_j swept, coils off (from the chaotic
+# off_chaos point) and under the tuned PD; the stator offset is in tests/unit/test_plant_extensions.py
+$T bifurcation --preset off_chaos --param motor.field_current_a --range 0 6 --points 61 --sweep both --out $D --name bifurcation-off_chaos-field_current --no-progress
+$T bifurcation --preset pd_tuned  --param motor.field_current_a --range 0 8 --points 41 --sweep both --out $D --name bifurcation-pd_tuned-field_current --no-progress

@@ -33,3 +33,19 @@
     numerics:
       step_s: 5.0e-05
       poincare_phase_rad: 0.0
+    motor:
+      radius_m: 0.04
+      length_m: 0.04
+      air_gap_m: 0.001
+      field_current_a: 0.0
+      mmf_coefficient: 50.0
+      variation_coefficient: 1.0
+    stator:
+      offset_x_m: 0.0
+      offset_y_m: 0.0
+    absorber:
+      kind: none
+      mass_kg: 0.15
+      damping_ns_per_m: 8.8
+      stiffness_n_per_m: 8000.0
+      cubic_stiffness_n_per_m3: 0.0

@@ -90,8 +90,8 @@ def defined_names(path: Path) -> set[str]:
 
 
 def code_table_rows(text: str):
-    """(file, [names]) of the rows of §8's table: | term | `file` | `name`, `name` |."""
-    section = text.split("## 8.", 1)[1] if "## 8." in text else ""
+    """(file, [names]) of the rows of §9's table: | term | `file` | `name`, `name` |."""
+    section = text.split("## 9.", 1)[1] if "## 9." in text else ""
     for line in section.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) != 3 or not cells[1].startswith("`src/"):
@@ -101,7 +101,7 @@ def code_table_rows(text: str):
 
 def test_code_table_names_exist(doc):
     rows = list(code_table_rows(doc))
-    assert len(rows) >= 20, "the term → code table of docs/MODEL.md §8 was not found"
+    assert len(rows) >= 20, "the term → code table of docs/MODEL.md §9 was not found"
     bad = []
     for rel, names in rows:
         path = ROOT / rel

@@ -33,9 +33,14 @@ def by_stamp(msgs, fields):
 STATE0 = [2e-4, -1e-4, 0.05, 0.02]
 
 
-@pytest.mark.parametrize("name,delay,state0", [("default", 1, None), ("off", 0, None), ("default", 2, STATE0)])
-def test_lockstep_matches_offline_reference(ros, name, delay, state0):
-    p = preset(name).replace(controller={"delay_periods": delay})
+#: the optional plant terms of MODEL.md §5 on: a motor's pull (the preset) and a stator offset
+EXTENSIONS = {"stator": {"offset_x_m": 5e-5, "offset_y_m": -2e-5}}
+
+
+@pytest.mark.parametrize("name,delay,state0,extra", [
+    ("default", 1, None, {}), ("off", 0, None, {}), ("default", 2, STATE0, {}), ("off_chaos_ump", 1, None, EXTENSIONS)])
+def test_lockstep_matches_offline_reference(ros, name, delay, state0, extra):
+    p = preset(name).replace(controller={"delay_periods": delay}, **extra)
     T_ns = int(round(1e9 / p.controller.rate_hz))
     sim = {"lockstep": True, "duration_s": N * p.control_period_s, "wait_subscribers": 2}
     if state0 is not None:

@@ -19,7 +19,7 @@ from rotor_monitor.sweeps.window_classes import series_classes
 ONE_SPELLING = re.compile(r"^(periodic-[1-9][0-9]*|quasi-periodic|chaotic|transient|unbounded)$")
 #: --out of every command that has one: DIR when it writes several files, FILE when one
 OUT = {("run",): "DIR", ("bifurcation",): "DIR", ("bag", "recover"): "DIR", ("orbit",): "FILE",
-       ("to-rerun",): "FILE"}
+       ("to-rerun",): "FILE", ("waterfall",): "DIR", ("map",): "DIR"}
 
 
 def out_flags(parser, path=()):

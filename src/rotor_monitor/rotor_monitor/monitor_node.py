@@ -122,7 +122,8 @@ class MonitorNode(TwinNode):
 
     def __init__(self):
         super().__init__("rotor_monitor")
-        self.summary = LoopSummary(self.params.amb.air_gap_m)
+        self.summary = LoopSummary(self.params.amb.air_gap_m, (self.params.stator.offset_x_m,
+                                                               self.params.stator.offset_y_m))
         try:
             limits = ZoneLimits(self.opt["grade_zone_ab"], self.opt["grade_zone_bc"], self.opt["grade_zone_cd"])
         except ValueError as exc:

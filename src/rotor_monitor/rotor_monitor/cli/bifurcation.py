@@ -18,7 +18,7 @@ import time
 import numpy as np
 from rotor_sim.model.params import ParameterError
 
-from rotor_monitor.cli.common import add_param_args, out_dir, params_from_args, run_label
+from rotor_monitor.cli.common import add_param_args, out_dir, params_from_args, run_label, with_ext
 from rotor_monitor.cli.progress import TerminalProgress
 from rotor_monitor.sweeps.bifurcation import SWEEPABLE, group_name, planned_revolutions, sweep
 
@@ -26,7 +26,8 @@ from rotor_monitor.sweeps.bifurcation import SWEEPABLE, group_name, planned_revo
 def add_args(sp: argparse.ArgumentParser) -> None:
     add_param_args(sp)
     sp.add_argument("--param", required=True, metavar="NAME",
-                    help=f"group to sweep: {', '.join(SWEEPABLE)} (kp = p, kd = d)")
+                    help=f"group to sweep: {', '.join(SWEEPABLE)} (kp = p, kd = d), or a real-valued SI parameter "
+                         "section.field of docs/PARAMETERS.md (e.g. motor.field_current_a)")
     sp.add_argument("--range", nargs=2, type=float, required=True, metavar=("A", "B"), help="from A to B")
     sp.add_argument("--points", type=int, required=True, metavar="N", help="number of values (>= 2)")
     sp.add_argument("--sweep", choices=("up", "down", "both"), default="both",
@@ -106,9 +107,9 @@ def run(args: argparse.Namespace) -> int:
     title = (f"{label} ({p.controller.mode}{extra}): {g} from {values[0]:g} to {values[-1]:g}, {args.points} points, "
              f"sweep {args.sweep}\nclasses: {args.classes}; {args.transient} + {args.record} revolutions per point, "
              f"last {min(args.keep, args.record)} drawn")
-    plots.bifurcation_figure(res, stem.with_suffix(".png"), title, names)
-    res.to_npz(stem.with_suffix(".npz"))
-    res.to_csv(stem.with_suffix(".csv"))
+    plots.bifurcation_figure(res, with_ext(stem, ".png"), title, names)
+    res.to_npz(with_ext(stem, ".npz"))
+    res.to_csv(with_ext(stem, ".csv"))
     if names is not None:
         np.savetxt(str(stem) + "-window-classes.csv", names.T, fmt="%s", delimiter=",",
                    header=",".join(res.directions))

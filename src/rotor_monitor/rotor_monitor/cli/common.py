@@ -131,3 +131,9 @@ def invoke(parser: argparse.ArgumentParser, argv: list[str] | None) -> int:
     except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error of ours
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (no flush error at exit)
         return 0
+
+
+def with_ext(stem: Path, suffix: str) -> Path:
+    """``stem`` + ``suffix`` (``.png``, ``-components.md``): unlike ``with_suffix``, a stem holding
+    a dot (a swept ``motor.field_current_a``) keeps it."""
+    return stem.with_name(stem.name + suffix)

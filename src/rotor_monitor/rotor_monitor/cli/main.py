@@ -18,10 +18,12 @@ from rotor_monitor.cli import (
     docs,
     orbit,
     params,
+    regime_map,
     replay,
     run,
     simulate,
     to_rerun,
+    waterfall,
 )
 from rotor_monitor.cli.common import add_command, invoke
 
@@ -34,7 +36,9 @@ COMMANDS = {
     "bag": bag,
     "simulate": simulate,
     "bifurcation": bifurcation,
+    "map": regime_map,
     "orbit": orbit,
+    "waterfall": waterfall,
     "classify": classify,
     "commission": commission,
     "docs": docs,

@@ -17,6 +17,7 @@ import numpy as np
 from rotor_sim.engine.trajectory import Trajectory
 from rotor_sim.model.groups import groups
 from rotor_sim.model.params import ParameterError, TwinParams
+from rotor_sim.physics.plant import pack_plant, stator_rho
 
 from rotor_monitor.cli.common import add_param_args, json_safe, params_from_args, require_positive
 
@@ -96,7 +97,8 @@ def summary(p: TwinParams, duration_s: float, law: str, run_up_s: float = 0.0) -
         "Omega_bar": groups(p).Omega,
         "peak_rho": float(np.nanmax(rho)) if finite.any() else math.nan,
         "peak_rho_second_half": float(np.nanmax(late)) if np.isfinite(late).any() else math.nan,
-        "rub_fraction": float(np.mean(rho[finite] > 1.0)) if finite.any() else math.nan,
+        "rub_fraction": float(np.mean(stator_rho(tr.state[finite, 0], tr.state[finite, 1], pack_plant(p)) > 1.0))
+        if finite.any() else math.nan,
         "bounded": bool(finite.all()),
         "final_state": tr.state[-1].tolist(),
     }
@@ -113,6 +115,6 @@ def print_summary(p: TwinParams, source: str, duration_s: float, law: str, as_js
           f"{start}, Omega/omega_s = {doc['Omega_bar']:.4g}")
     print(f"peak rho = r/c0            {doc['peak_rho']:.4f}")
     print(f"peak rho, second half      {doc['peak_rho_second_half']:.4f}")
-    print(f"rub fraction (rho > 1)     {doc['rub_fraction']:.4f}")
+    print(f"rub fraction (in stator)   {doc['rub_fraction']:.4f}")
     print(f"bounded                    {doc['bounded']}")
     return 0

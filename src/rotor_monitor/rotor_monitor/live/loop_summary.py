@@ -24,8 +24,9 @@ def refusal(x: float, y: float, c0: float, max_rho: float = MAX_RHO) -> str | No
 class LoopSummary:
     """Accumulates displacement samples; :meth:`window` reports and restarts the window."""
 
-    def __init__(self, air_gap_m: float):
+    def __init__(self, air_gap_m: float, stator_offset_m: tuple[float, float] = (0.0, 0.0)):
         self.c0 = air_gap_m
+        self.xi = (float(stator_offset_m[0]), float(stator_offset_m[1]))  # the stator centre (MODEL.md §5.2)
         self.total = self.rub_samples = 0  # accepted samples, of them touching the stator
         self.refused: dict[str, int] = {}  # by reason: non_finite, beyond_air_gaps, and the node's own
         self.peak_rho = 0.0
@@ -63,7 +64,7 @@ class LoopSummary:
         self._win_n += 1
         self.peak_rho = max(self.peak_rho, rho)
         self._win_peak = max(self._win_peak, rho)
-        if rho > 1.0:
+        if math.hypot(x - self.xi[0], y - self.xi[1]) > self.c0:  # in the stator
             self.rub_samples += 1
             self._win_rub = True
         if self.first_t is None:  # the run's first sample

@@ -3,8 +3,10 @@
 A sweep steps a named group (``sigma``, ``Omega``, ``f``, ``lambda1``, ``lambda3``, ``p``/
 ``kp``, ``d``/``kd``, ``mu``, ``mu_r``, ``alpha``, ``beta``, ``Gamma``, ``delta``) through a
 list of values, each point realised on a preset's rig with
-:func:`rotor_sim.model.groups.params_from_groups` and integrated under the continuous PD law (the
-paper's loop).  Every point starts from the previous point's final state (continuation), so a
+:func:`rotor_sim.model.groups.params_from_groups`, or an SI parameter ``section.field`` (e.g. a
+motor's field current ``motor.field_current_a``, MODEL.md §5.1) set on the rig as it is; each
+point is integrated under the continuous PD law (the paper's loop).  Every point starts from
+the previous point's final state (continuation), so a
 branch is followed until it loses stability and the sweep up and the sweep down can end on
 different orbits (the jump phenomenon, coexisting orbits).
 
@@ -28,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from rotor_controller.offline.closed_loop import batch_poincare, poincare_phases
 from rotor_sim.model.groups import GROUP_NAMES, params_from_groups
-from rotor_sim.model.params import ParameterError, TwinParams
+from rotor_sim.model.params import ParameterError, TwinParams, field_specs, from_flat
 
 from rotor_monitor.sweeps.reference_labels import RHO_UNBOUNDED, ReferenceLabel, dense_check, label_points
 from rotor_monitor.sweeps.scaling import state_scale
@@ -38,16 +40,46 @@ ALIASES = {"kp": "p", "kd": "d", "Omega_bar": "Omega"}
 SWEEPABLE = tuple(n for n in GROUP_NAMES) + ("sigma",)
 
 
+#: sections whose parameters the sweep kernels do not carry (MODEL.md §5.3: the absorber's four
+#: extra states are integrated by the offline absorber loop only): a sweep of them would change nothing
+NOT_SWEPT = ("absorber",)
+
+
+def si_names() -> tuple[str, ...]:
+    """The SI parameters a sweep may step (``section.field`` of every real-valued parameter the
+    kernels carry)."""
+    return tuple(f"{s}.{f.name}" for s, f in field_specs() if f.type in ("float", float) and s not in NOT_SWEPT)
+
+
 def group_name(name: str) -> str:
-    """The group a sweep parameter name refers to (``kp`` → ``p``, ``kd`` → ``d``)."""
+    """The group a sweep parameter name refers to (``kp`` → ``p``, ``kd`` → ``d``), or an SI
+    parameter ``section.field`` as it is (e.g. ``motor.field_current_a``)."""
+    if "." in name:
+        if name.partition(".")[0] in NOT_SWEPT:
+            raise ParameterError(f"--param: {name!r}: the sweeps do not carry the absorber yet (MODEL.md §5.3)")
+        if name not in si_names():
+            raise ParameterError(f"--param: unknown {name!r}; accepted: a group ({', '.join(SWEEPABLE)}, kp, kd) "
+                                 "or a real-valued parameter section.field of docs/PARAMETERS.md")
+        return name
     g = ALIASES.get(name, name)
     if g not in SWEEPABLE:
-        raise ParameterError(f"--param: unknown {name!r}; accepted: {', '.join(SWEEPABLE)}, kp, kd")
+        raise ParameterError(f"--param: unknown {name!r}; accepted: {', '.join(SWEEPABLE)}, kp, kd, "
+                             "or a real-valued parameter section.field (e.g. motor.field_current_a)")
     return g
 
 
+def apply_values(base: TwinParams, values: dict) -> TwinParams:
+    """``base`` with the groups of ``values`` realised on its rig (:func:`params_from_groups`), then
+    its SI ``section.field`` values set; ``base`` itself when there are none."""
+    si = {k: float(v) for k, v in values.items() if "." in k}
+    grp = {k: float(v) for k, v in values.items() if "." not in k}
+    p = params_from_groups(grp, base) if grp else base
+    return from_flat(si, p) if si else p
+
+
 def point_at(base: TwinParams, param: str, value: float, fixed: dict | None = None) -> TwinParams:
-    """The parameter point with ``param`` = ``value`` and ``fixed`` groups on ``base``'s rig.
+    """The parameter point with ``param`` = ``value`` and ``fixed`` groups (or SI values) on
+    ``base``'s rig.
 
     The preset's own groups are kept unless overridden; its controller mode is kept.
     """
@@ -58,7 +90,7 @@ def point_at(base: TwinParams, param: str, value: float, fixed: dict | None = No
         values.pop("sigma", None)
     if g == "sigma":
         values.pop("Omega", None)
-    return params_from_groups(values, base)
+    return apply_values(base, values)
 
 
 @dataclass

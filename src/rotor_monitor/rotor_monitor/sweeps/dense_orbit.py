@@ -20,7 +20,7 @@ from rotor_controller.offline.closed_loop import batch_inputs, poincare_phases, 
 from rotor_sim.jit import njit, prange
 from rotor_sim.model.params import TwinParams
 from rotor_sim.physics.integrators import as_state
-from rotor_sim.physics.plant import P_C0, pack_plant
+from rotor_sim.physics.plant import P_C0, P_XIX, P_XIY, pack_plant
 
 #: revolutions per kernel call when progress is reported: a call on one thread costs a few µs,
 #: a revolution of 400 RK4 steps ≈ 0.12 ms, so 20 revolutions per call cost < 1 % more
@@ -53,7 +53,8 @@ def _dense(state, G, phi0, omega, steps_per_rev, stride, n_rev, P, out):
 
 @njit(parallel=True)
 def _contact_stats(states, G, phi0, omega, steps_per_rev, n_rev, P, rho_max, contact):
-    """Per member: largest r/c0 and fraction of steps with r > c0, sampled at every step."""
+    """Per member: largest r_s/c0 and fraction of steps with r_s > c0, sampled at every step (r_s from
+    the stator centre: the bearing centre unless the stator is offset)."""
     for i in prange(states.shape[0]):
         s = states[i].copy()
         h = 2.0 * math.pi / (omega[i] * steps_per_rev)
@@ -64,7 +65,9 @@ def _contact_stats(states, G, phi0, omega, steps_per_rev, n_rev, P, rho_max, con
             for j in range(steps_per_rev):
                 phi = phi0[i] + 2.0 * math.pi * j / steps_per_rev
                 rk4_pd(s, G[i], phi, omega[i], 0.0, h, 1, P[i])
-                rr = math.sqrt(s[0] * s[0] + s[1] * s[1]) / c0
+                u = s[0] - P[i, P_XIX]  # from the stator centre (MODEL.md §5.2)
+                w = s[1] - P[i, P_XIY]
+                rr = math.sqrt(u * u + w * w) / c0
                 if not rr <= big:  # also propagates NaN
                     big = rr
                 if rr > 1.0:

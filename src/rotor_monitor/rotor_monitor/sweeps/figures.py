@@ -5,6 +5,8 @@
   largest Lyapunov exponent of each point with the zero line (:func:`lyapunov_panel`).
 * :func:`orbit_figure`: one parameter point on one page: time series, orbit with the stator
   circle, Poincaré map and amplitude spectrum.
+* :func:`map_figure`: a 2-D regime map (:mod:`.regime_map`): the class of every grid point in
+  the class colours, beside its largest Lyapunov exponent.
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ GROUP_LABELS = {
     "p": r"proportional gain $p = k_p c_0/I_0$", "d": r"derivative gain $d = k_d c_0 \omega_s/I_0$",
     "mu": r"damping $\mu$", "mu_r": r"friction $\mu_r$", "alpha": r"cubic stiffness $\alpha$",
     "beta": r"contact stiffness $\beta$", "Gamma": r"bearing group $\Gamma$", "delta": r"sag $\delta$",
+    "motor.field_current_a": r"motor field current $I_j$ [A]",
+    "stator.offset_x_m": r"stator offset $\xi_x$ [m]", "stator.offset_y_m": r"stator offset $\xi_y$ [m]",
 }
 
 
@@ -196,6 +200,67 @@ def _section_axes(ax, section: np.ndarray) -> str:
         return ""
     where = f"(u, v) = ({cu:.4f}, {cv:.4f})"
     return f"\nall points at {where}" + (f", within {spread:.0e} c0" if spread > 0 else "")
+
+
+def _edges(values) -> np.ndarray:
+    """Cell edges around grid values (midpoints; a single value gets a unit-wide cell)."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.r_[2 * v[0] - mid[0], mid, 2 * v[-1] - mid[-1]]
+
+
+def map_figure(result, path, title: str = ""):
+    """Draw a :class:`~rotor_monitor.sweeps.regime_map.MapResult` to ``path`` (PNG): left the
+    class of each point (periodic-1, -2, -n, quasi-periodic, chaotic, transient, unbounded, a
+    ``r`` on the points that rub), right λ per τ on a diverging scale centred on 0 (grey where
+    there is none: unbounded points)."""
+    from matplotlib.colors import ListedColormap, TwoSlopeNorm
+    from matplotlib.patches import Patch
+
+    s, a = result.spec, result.arrays
+    keys = list(CLASS_COLOURS)
+    code = np.vectorize(lambda n: keys.index(class_key(str(n))))(a["label"])
+    xe, ye = _edges(s.x_values), _edges(s.y_values)
+    fig, (ax, lam_ax) = plt.subplots(1, 2, figsize=(13, 5.2), dpi=110)
+    ax.pcolormesh(
+        xe,
+        ye,
+        code,
+        cmap=ListedColormap([CLASS_COLOURS[k] for k in keys]),
+        vmin=-0.5,
+        vmax=len(keys) - 0.5,
+        shading="flat",
+    )
+    if a["label"].size <= 400:
+        for iy, yv in enumerate(s.y_values):
+            for ix, xv in enumerate(s.x_values):
+                if a["rub"][iy, ix]:
+                    ax.text(xv, yv, "r", ha="center", va="center", fontsize=7, color="w")
+    present = [k for i, k in enumerate(keys) if np.any(code == i)]
+    ax.legend(
+        [Patch(color=CLASS_COLOURS[k]) for k in present],
+        ["periodic-n, n ≥ 3" if k == "periodic-n" else k for k in present],
+        fontsize=7,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        title="class (r: rub)",
+        title_fontsize=7,
+    )
+    ax.set_title("motion class", fontsize=9)
+    lam = np.ma.masked_invalid(a["lyapunov"])
+    span = float(np.max(np.abs(lam))) if lam.count() else 1.0
+    span = span if span > 0 else 1.0
+    cmap = plt.get_cmap("coolwarm").with_extremes(bad="0.75")
+    mesh = lam_ax.pcolormesh(xe, ye, lam, cmap=cmap, norm=TwoSlopeNorm(0.0, -span, span), shading="flat")
+    fig.colorbar(mesh, ax=lam_ax, label="largest Lyapunov exponent λ (per τ)")
+    lam_ax.set_title("λ > 0 chaos, ≈ 0 torus, < 0 periodic (grey: none, unbounded)", fontsize=9)
+    for axis in (ax, lam_ax):
+        axis.set_xlabel(GROUP_LABELS.get(s.x, s.x))
+        axis.set_ylabel(GROUP_LABELS.get(s.y, s.y))
+    fig.suptitle(title or f"regime map: {s.x} × {s.y}", fontsize=10)
+    return _save(fig, path)
 
 
 def _save(fig, path):

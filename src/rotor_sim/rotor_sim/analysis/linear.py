@@ -3,7 +3,8 @@
 About the centre the bearing force is F = −k_s x − k_i i with the (negative) position
 stiffness k_s = −4 η I0²/c0³ and current gain k_i = 4 η I0/c0²; the PD law i = k_p x + k_d ẋ
 makes it a spring k_i k_p + k_s and a damper k_i k_d.  The shaft, linearised at the sag,
-has k_x = k + k_n y_s² and k_y = k + 3 k_n y_s² (ω_x², ω_y² of MODEL.md §2).
+has k_x = k + k_n y_s² and k_y = k + 3 k_n y_s² (ω_x², ω_y² of MODEL.md §2); a motor's magnetic
+pull (MODEL.md §5.1) takes its negative stiffness α_u k_u off both.
 
 The LTI analysis uses the mean shaft stiffness: the 2Ω parametric terms of the asymmetry
 are left out (they are small for λ1 ≪ 1; the time-domain tests cover them).  The sampled
@@ -21,6 +22,7 @@ from scipy.linalg import expm
 
 from rotor_sim.model.groups import effective_bias, effective_gains, natural_frequency, pole_constant, sag_of
 from rotor_sim.model.params import TwinParams
+from rotor_sim.physics.ump_force import ump_stiffness
 
 
 @dataclass(frozen=True)
@@ -43,11 +45,13 @@ def linear_bearing(p: TwinParams) -> LinearBearing:
 
 
 def shaft_stiffness_at_sag(p: TwinParams) -> tuple[float, float]:
-    """(k_x, k_y) in N/m: the cubic spring linearised at the static sag."""
+    """(k_x, k_y) in N/m: the cubic spring linearised at the static sag, less the negative stiffness
+    α_u k_u of a motor's magnetic pull (MODEL.md §5.1; 0 without field current)."""
     r = p.rotor
     ys = sag_of(p)
-    return (r.stiffness_n_per_m + r.cubic_stiffness_n_per_m3 * ys**2,
-            r.stiffness_n_per_m + 3.0 * r.cubic_stiffness_n_per_m3 * ys**2)
+    ku = ump_stiffness(p)
+    return (r.stiffness_n_per_m + r.cubic_stiffness_n_per_m3 * ys**2 - ku,
+            r.stiffness_n_per_m + 3.0 * r.cubic_stiffness_n_per_m3 * ys**2 - ku)
 
 
 def axis_matrices(p: TwinParams, axis: int):
@@ -159,7 +163,7 @@ def unbalance_response(p: TwinParams, omega: float) -> tuple[float, float]:
     phase lag (rad) of x behind the unbalance force m e Ω² cos Ωt."""
     m, e = p.rotor.mass_kg, p.rotor.eccentricity_m
     lb = linear_bearing(p)
-    k_tot = p.rotor.stiffness_n_per_m + lb.k_bearing_n_per_m
+    k_tot = p.rotor.stiffness_n_per_m - ump_stiffness(p) + lb.k_bearing_n_per_m
     c_tot = p.rotor.damping_ns_per_m + lb.c_bearing_ns_per_m
     h = 1.0 / complex(k_tot - m * omega**2, c_tot * omega)
     return abs(h) * m * e * omega**2, -math.atan2(h.imag, h.real)

@@ -43,6 +43,7 @@ import numpy as np
 
 from rotor_sim.model.groups import effective_bias, effective_gains, pole_constant, sag_of
 from rotor_sim.model.params import TwinParams
+from rotor_sim.physics.ump_force import ump_stiffness
 
 #: the largest r/c0 a predicted orbit may reach (the stator is at 1)
 N_FROZEN_PHASES = 8  # shaft phases of a loop too slow to be periodic within its memory
@@ -78,7 +79,8 @@ def bearing_linear(p: TwinParams) -> tuple[float, float]:
 
 
 def shaft_matrices(p: TwinParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Linearised shaft force at the sag: ``F = −(K0 + cos 2φ Kc + sin 2φ Ks) q + sin/cos 2φ f2``.
+    """Linearised shaft force at the sag: ``F = −(K0 + cos 2φ Kc + sin 2φ Ks) q + sin/cos 2φ f2``
+    (K0 less a motor's negative stiffness α_u k_u, MODEL.md §5.1).
 
     Returns (K0, Kc, Ks, f2) with f2 such that the pure 2Ω forcing of eq. (15) is
     ``f2[0] (sin 2φ, −cos 2φ)`` (N)."""
@@ -88,7 +90,8 @@ def shaft_matrices(p: TwinParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
                       r.cubic_stiffness_asymmetry_n_per_m3)
     s0 = dk + dkn * ys**2
     s0y = s0 + 2.0 * dkn * ys**2
-    K0 = np.diag([k + kn * ys**2, k + 3.0 * kn * ys**2])
+    ku = ump_stiffness(p)  # a motor's magnetic pull, a negative stiffness (MODEL.md §5.1)
+    K0 = np.diag([k + kn * ys**2 - ku, k + 3.0 * kn * ys**2 - ku])
     Kc = np.array([[s0, 0.0], [0.0, -s0y]])
     Ks = np.array([[0.0, s0y], [s0, 0.0]])
     return K0, Kc, Ks, np.array([-s0 * ys])
@@ -103,7 +106,9 @@ def saddle_radius(p: TwinParams, n: int = 400) -> float:
     c0 = a.air_gap_m
     K0, Kc, _, _ = shaft_matrices(p)
     x = c0 * np.arange(1, n) / n
-    shaft = (K0[0, 0] - abs(Kc).max()) * x + (r.cubic_stiffness_n_per_m3 - r.cubic_stiffness_asymmetry_n_per_m3) * x**3
+    ump_cubic = 1.25 * ump_stiffness(p) / p.motor.air_gap_m**2  # the pull softens further (MODEL.md §5.1)
+    cubic = r.cubic_stiffness_n_per_m3 - r.cubic_stiffness_asymmetry_n_per_m3 - ump_cubic
+    shaft = (K0[0, 0] - abs(Kc).max()) * x + cubic * x**3
     i0 = effective_bias(p)
     kp, _ = effective_gains(p)
     ip, im = i0 - kp * x, i0 + kp * x

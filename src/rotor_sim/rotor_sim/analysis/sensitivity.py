@@ -37,7 +37,8 @@ from scipy.optimize import brentq, minimize_scalar
 from rotor_sim.model.groups import effective_bias, effective_gains, pole_constant, sag_of
 from rotor_sim.model.params import TwinParams
 from rotor_sim.physics.amb_force import amb_force
-from rotor_sim.physics.plant import pack_plant, shaft_force
+from rotor_sim.physics.plant import P_DU, P_KU, pack_plant, shaft_force
+from rotor_sim.physics.ump_force import ump_force, ump_stiffness
 
 #: ISO 14839-3 zone limits of the peak sensitivity (linear): A/B, B/C, C/D (9.5, 12, 14 dB)
 ISO_ZONE_LIMITS = (3.0, 4.0, 5.0)
@@ -61,7 +62,20 @@ class Equilibrium:
     phase_rad: float
 
 
+def _ump_jacobian(p: TwinParams, q) -> np.ndarray:
+    """∂F_u/∂(x, y) of a motor's pull (physics.ump_force) at q: k(1 + 5r²/4δ²) I + (5k/2δ²) q qᵀ."""
+    k, d = ump_stiffness(p), p.motor.air_gap_m
+    q = np.asarray(q, float)
+    return k * (1.0 + 1.25 * (q @ q) / d**2) * np.eye(2) + 2.5 * k / d**2 * np.outer(q, q)
+
+
 def _shaft_jacobian(p: TwinParams, q, phase) -> np.ndarray:
+    """∂F/∂(x, y) of the kernel's shaft force (plant.shaft_force) at q, shaft phase φ, and of a
+    motor's pull (MODEL.md §5.1)."""
+    return _spring_jacobian(p, q, phase) + _ump_jacobian(p, q)
+
+
+def _spring_jacobian(p: TwinParams, q, phase) -> np.ndarray:
     """∂F_shaft/∂(x, y) of the kernel's shaft force (plant.shaft_force) at q, shaft phase φ."""
     r = p.rotor
     k, kn, dk, dkn = (r.stiffness_n_per_m, r.cubic_stiffness_n_per_m3, r.stiffness_asymmetry_n_per_m,
@@ -111,7 +125,8 @@ def standstill_equilibrium(p: TwinParams, phase_rad: float = 0.0) -> Equilibrium
     q = np.zeros(2)
 
     def force(q):
-        return np.array(shaft_force(q[0], q[1], phase_rad, P)) + np.array(_bearing_force(p, q, kp * q))
+        return (np.array(shaft_force(q[0], q[1], phase_rad, P)) + np.array(_bearing_force(p, q, kp * q))
+                + np.array(ump_force(q[0], q[1], P[P_KU], P[P_DU])))
 
     for _ in range(60):
         dq_m, di_m = _bearing_derivatives(p, q, kp * q)

@@ -61,6 +61,12 @@ class SimEngine:
     def rho(self) -> float:
         return math.hypot(self.state[0], self.state[1]) / self.p.amb.air_gap_m
 
+    @property
+    def in_contact(self) -> bool:
+        """The rotor is in the stator: |(x, y) − ξ| > c0, ξ the stator offset (MODEL.md §5.2)."""
+        st = self.p.stator
+        return math.hypot(self.state[0] - st.offset_x_m, self.state[1] - st.offset_y_m) > self.p.amb.air_gap_m
+
     def contact(self) -> tuple[float, float]:
         """Rub-impact force (N) at the current state."""
         return contact_force(self.state, self.P)
@@ -91,7 +97,7 @@ class SimEngine:
             self.unbounded = True
             return False
         self.rho_max = max(self.rho_max, rho)
-        self.rub_periods += rho > 1.0
+        self.rub_periods += self.in_contact
         return True
 
     def tick_lockstep(self, answer) -> bool:

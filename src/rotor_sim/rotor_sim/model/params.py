@@ -100,12 +100,56 @@ class NumericsParams:
                                    0.0, 2 * math.pi, hi_open=True)
 
 
+@dataclass(frozen=True)
+class MotorParams:
+    """Unbalanced magnetic pull of a motor/generator on the shaft (MODEL.md §5.1); off while
+    ``field_current_a`` is 0.  Its stator is centred on the bearing centre (the disk's rest)."""
+
+    radius_m: float = _f(0.04, "m", "rotor radius R of the motor/generator", 0.0, 10.0, lo_open=True)
+    length_m: float = _f(0.04, "m", "active length L", 0.0, 10.0, lo_open=True)
+    air_gap_m: float = _f(1.0e-3, "m", "mean air gap delta_u of the motor (not the AMB's c0); must exceed the rub "
+                          "clearance, which protects it", 0.0, 0.1, lo_open=True)
+    field_current_a: float = _f(0.0, "A", "field current I_j (0 = no magnetic pull)", 0.0, 1e4)
+    mmf_coefficient: float = _f(50.0, "1", "fundamental-MMF coefficient K_j (effective turns)", 0.0, 1e6)
+    variation_coefficient: float = _f(1.0, "1", "variation coefficient alpha_u of the pull (of order 1)", 0.0, 10.0)
+
+
+@dataclass(frozen=True)
+class StatorParams:
+    """The stator's offset from the bearing centre (MODEL.md §5.2): contact at |(x, y) − ξ| > c0."""
+
+    offset_x_m: float = _f(0.0, "m", "stator centre xi_x from the bearing centre; |xi| must be below c0", -0.1, 0.1)
+    offset_y_m: float = _f(0.0, "m", "stator centre xi_y from the bearing centre", -0.1, 0.1)
+
+
+@dataclass(frozen=True)
+class AbsorberParams:
+    """A passive absorber riding on the disk (MODEL.md §5.3): tuned mass damper or nonlinear energy sink.
+
+    ``tmd``: linear spring k_a; ``nes``: purely cubic spring k_a3; ``none`` (the default) leaves the plant
+    exactly as without it.  Only the offline loop of ``rotor_controller.offline.absorber_loop`` carries it."""
+
+    kind: str = _f("none", "", "none: no absorber; tmd: tuned mass damper (linear spring); nes: nonlinear "
+                   "energy sink (purely cubic spring)", choices=("none", "tmd", "nes"))
+    mass_kg: float = _f(0.15, "kg", "absorber mass m_a (mass ratio m_a/m = 0.05 with the default disk); must be "
+                        "positive unless kind is none", 0.0, 1e5)
+    damping_ns_per_m: float = _f(8.8, "N s/m", "absorber damping c_a to the disk", 0.0, 1e7)
+    stiffness_n_per_m: float = _f(
+        8.0e3, "N/m", "linear absorber stiffness k_a (tmd: > 0; nes: 0); the defaults are Den Hartog's tuning "
+        "for the default PD loop", 0.0, 1e10)
+    cubic_stiffness_n_per_m3: float = _f(
+        0.0, "N/m^3", "cubic absorber stiffness k_a3 (nes: > 0; tmd: 0)", 0.0, 1e18)
+
+
 SECTIONS: dict[str, type] = {
     "rotor": RotorParams,
     "amb": AmbParams,
     "contact": ContactParams,
     "controller": ControllerParams,
     "numerics": NumericsParams,
+    "motor": MotorParams,
+    "stator": StatorParams,
+    "absorber": AbsorberParams,
 }
 
 
@@ -118,6 +162,9 @@ class TwinParams:
     contact: ContactParams = field(default_factory=ContactParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     numerics: NumericsParams = field(default_factory=NumericsParams)
+    motor: MotorParams = field(default_factory=MotorParams)
+    stator: StatorParams = field(default_factory=StatorParams)
+    absorber: AbsorberParams = field(default_factory=AbsorberParams)
 
     def __post_init__(self):
         for name, cls in SECTIONS.items():
@@ -202,12 +249,41 @@ def _check_cross(p: TwinParams):
         raise ParameterError(
             "rotor.cubic_stiffness_asymmetry_n_per_m3: must not exceed rotor.cubic_stiffness_n_per_m3 "
             f"({r.cubic_stiffness_asymmetry_n_per_m3:g} > {r.cubic_stiffness_n_per_m3:g})")
+    xi = math.hypot(p.stator.offset_x_m, p.stator.offset_y_m)
+    if xi >= p.amb.air_gap_m:
+        raise ParameterError(
+            f"stator.offset_x_m, stator.offset_y_m: the offset |xi| = {xi:g} m must be below the clearance "
+            f"amb.air_gap_m = {p.amb.air_gap_m:g} m (else the rotor at rest is in the stator)")
+    if p.motor.field_current_a > 0 and p.motor.air_gap_m <= p.amb.air_gap_m + xi:
+        raise ParameterError(
+            f"motor.air_gap_m: {p.motor.air_gap_m:g} m must exceed the rub clearance amb.air_gap_m + |xi| = "
+            f"{p.amb.air_gap_m + xi:g} m while motor.field_current_a > 0 (the touchdown protects the motor's gap)")
+    _check_absorber(p.absorber)
     ratio = (1.0 / p.controller.rate_hz) / p.numerics.step_s
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise ParameterError(
             f"numerics.step_s: {p.numerics.step_s!r} s does not divide the control period "
             f"1/controller.rate_hz = {1.0 / p.controller.rate_hz!r} s; accepted: period/n for a whole n >= 1")
 
+
+
+def _check_absorber(a):
+    """MODEL.md §5.3: a tmd has a linear spring only, a nes a cubic one only; both need a mass."""
+    if a.kind == "none":
+        return
+    if a.mass_kg <= 0:
+        raise ParameterError(f"absorber.mass_kg: must be > 0 for absorber.kind {a.kind!r} (got {a.mass_kg:g})")
+    lin, cub = a.stiffness_n_per_m, a.cubic_stiffness_n_per_m3
+    if a.kind == "tmd" and lin <= 0:
+        raise ParameterError(f"absorber.stiffness_n_per_m: must be > 0 for absorber.kind 'tmd' (got {lin:g})")
+    if a.kind == "tmd" and cub != 0:
+        raise ParameterError(
+            f"absorber.cubic_stiffness_n_per_m3: must be 0 for absorber.kind 'tmd' (linear spring; got {cub:g})")
+    if a.kind == "nes" and cub <= 0:
+        raise ParameterError(f"absorber.cubic_stiffness_n_per_m3: must be > 0 for absorber.kind 'nes' (got {cub:g})")
+    if a.kind == "nes" and lin != 0:
+        raise ParameterError(
+            f"absorber.stiffness_n_per_m: must be 0 for absorber.kind 'nes' (purely cubic spring; got {lin:g})")
 
 # ---------------------------------------------------------------------------------------
 def _coerce(path: str, f, value):

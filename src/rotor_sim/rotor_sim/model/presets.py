@@ -53,6 +53,14 @@ PRESETS: dict[str, tuple[str, dict[str, Any], dict[str, float]]] = {
                  "which holds the uncontrolled rub range Ω̄ ≈ 0.94–2.15, and back off the stator after a knock; "
                  "stable as sampled by the twin up to 2 periods of delay (spectral radius 0.90 at 1)",
                  {}, {**RUB_RIG, "p": 0.5, "d": 1.0, "Omega": 1.0}),
+    # -- the related studies' machines (MODEL.md §5, docs/PHENOMENA.md): a motor's magnetic pull
+    "off_chaos_ump": ("off_chaos with a motor on the shaft at field current I_j = 2 A (negative stiffness "
+                      "alpha_u k_u = 31.6 kN/m, 5 % of the shaft's): the pull turns the chaotic rub into a torus",
+                      {"controller": {"mode": "off"}, "motor": {"field_current_a": 2.0}}, {**RUB_RIG, "Omega": 0.949}),
+    "pd_tuned_ump": ("pd_tuned with a motor at I_j = 7.5 A (alpha_u k_u = 444 kN/m): the pull, which lowers the "
+                     "response up to 7 A, overcomes the bearing (the sampled loop is unstable, spectral radius "
+                     "1.003) and the rotor rubs the stator",
+                     {"motor": {"field_current_a": 7.5}}, {**RUB_RIG, "p": 0.5, "d": 1.0, "Omega": 1.0}),
 }
 
 

@@ -41,7 +41,7 @@ deterministic and the same compiled or not (``ROTOR_TWIN_NO_JIT``, :mod:`rotor_s
 from __future__ import annotations
 
 from rotor_sim.jit import njit
-from rotor_sim.physics.plant import P_C0, P_KR
+from rotor_sim.physics.plant import P_C0, P_KR, P_XIX, P_XIY
 
 #: bracket width on the step fraction at which a crossing is accepted: a part of a step then
 #: straddles the kink by at most TOL of its length, leaving ~2 TOL of an unsplit step's kink error
@@ -53,16 +53,19 @@ MAX_EVENTS = 4
 
 
 @njit
-def gap(x, y, c0):
-    """r² − c0² (m²): > 0 in contact (the switch of :func:`.rub_force.rub_force`, r > c0)."""
-    return x * x + y * y - c0 * c0
+def gap(x, y, P):
+    """r_s² − c0² (m²), r_s = |(x, y) − ξ| from the stator centre (MODEL.md §5.2): > 0 in contact
+    (the switch of :func:`.rub_force.rub_force`, r_s > c0)."""
+    u = x - P[P_XIX]
+    v = y - P[P_XIY]
+    c0 = P[P_C0]
+    return u * u + v * v - c0 * c0
 
 
 @njit
 def crosses(x, y, x1, y1, P):
-    """Whether a step from (x, y) to (x1, y1) m crosses r = c0 (never when k_r = 0)."""
-    c0 = P[P_C0]
-    return P[P_KR] != 0.0 and (gap(x, y, c0) > 0.0) != (gap(x1, y1, c0) > 0.0)
+    """Whether a step from (x, y) to (x1, y1) m crosses r_s = c0 (never when k_r = 0)."""
+    return P[P_KR] != 0.0 and (gap(x, y, P) > 0.0) != (gap(x1, y1, P) > 0.0)
 
 
 def make_contact_split(step):
@@ -75,10 +78,9 @@ def make_contact_split(step):
     def locate(x, y, vx, vy, G, phi0, omega0, omega_dot, t, h, P, g0, x1, y1, vx1, vy1):
         """Crossing of a step of h s from (x, y, vx, vy) whose end (x1..vy1) is on the other
         side: ``(θ, state at θ h)`` with θ the bracket end on the new side."""
-        c0 = P[P_C0]
-        new_side = gap(x1, y1, c0) > 0.0
+        new_side = gap(x1, y1, P) > 0.0
         a, ga = 0.0, g0
-        b, gb = 1.0, gap(x1, y1, c0)
+        b, gb = 1.0, gap(x1, y1, P)
         last = 0
         for _ in range(MAX_ITER):
             if b - a <= TOL:
@@ -89,7 +91,7 @@ def make_contact_split(step):
             elif th > b - 0.25 * TOL:
                 th = b - 0.25 * TOL
             xt, yt, vxt, vyt = step(x, y, vx, vy, G, phi0, omega0, omega_dot, t, th * h, P)
-            gt = gap(xt, yt, c0)
+            gt = gap(xt, yt, P)
             if (gt > 0.0) == new_side:
                 b, gb = th, gt
                 x1, y1, vx1, vy1 = xt, yt, vxt, vyt
@@ -107,16 +109,15 @@ def make_contact_split(step):
     def split(x, y, vx, vy, G, phi0, omega0, omega_dot, t, h, P, x1, y1, vx1, vy1):
         """The step of h s from (x, y, vx, vy) whose full-step end (x1..vy1) is across r = c0,
         taken in parts split at the crossings."""
-        c0 = P[P_C0]
-        g0 = gap(x, y, c0)
+        g0 = gap(x, y, P)
         done = 0.0  # time of the step already taken (s)
         for _ in range(MAX_EVENTS):
-            if (gap(x1, y1, c0) > 0.0) == (g0 > 0.0):
+            if (gap(x1, y1, P) > 0.0) == (g0 > 0.0):
                 break
             th, x, y, vx, vy = locate(x, y, vx, vy, G, phi0, omega0, omega_dot, t + done, h - done, P, g0,
                                       x1, y1, vx1, vy1)
             done += th * (h - done)
-            g0 = gap(x, y, c0)
+            g0 = gap(x, y, P)
             x1, y1, vx1, vy1 = step(x, y, vx, vy, G, phi0, omega0, omega_dot, t + done, h - done, P)
         return x1, y1, vx1, vy1
 

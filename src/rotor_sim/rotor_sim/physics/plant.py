@@ -1,5 +1,5 @@
-"""The rotor plant in SI units (MODEL.md §1): ``accel(state, pole currents, shaft phase) →
-(ẍ, ÿ)``.
+"""The rotor plant in SI units (MODEL.md §1, with the optional terms of §5.1 and §5.2):
+``accel(state, pole currents, shaft phase) → (ẍ, ÿ)``.
 
 State: ``x, y`` (m) are the disk's displacement from the bearing/stator centre, which sits at
 the static sag (assumption A1 of MODEL.md §1.3), and ``vx, vy`` (m/s).  The shaft itself
@@ -8,6 +8,10 @@ deflects by ``(x, y + y_s)``, which is what the cubic and asymmetric springs see
 Inputs: the four commanded pole currents (A) of poles +x, +y, −x, −y, and the shaft phase φ
 (rad), speed Ω = φ̇ (rad/s) and acceleration Ω̇ (rad/s²).  A speed ramp adds the tangential
 unbalance force m e Ω̇ (sin φ, −cos φ) to the centrifugal one m e Ω² (cos φ, sin φ).
+
+A motor's magnetic pull (:mod:`.ump_force`, off at zero field current) and a stator offset ξ
+(the rub of :mod:`.rub_force` at (x − ξ_x, y − ξ_y)) are optional; with both off every term is
+computed exactly as without them.
 
 The physical parameters are packed once into a float64 vector (:func:`pack_plant`) so the
 same kernel serves one trajectory and a batch of parameter points.
@@ -24,11 +28,12 @@ from rotor_sim.model.groups import pole_constant, sag_of
 from rotor_sim.model.params import TwinParams
 from rotor_sim.physics.amb_force import amb_force
 from rotor_sim.physics.rub_force import rub_force
+from rotor_sim.physics.ump_force import ump_force, ump_stiffness
 
 # indices into the packed plant vector
 (P_M, P_C, P_K, P_KN, P_DK, P_DKN, P_ME, P_G, P_YS, P_ETA, P_C0, P_EXACT, P_SAT, P_IMAX,
- P_MINGAP, P_KR, P_MUR) = range(17)
-N_PLANT = 17
+ P_MINGAP, P_KR, P_MUR, P_KU, P_DU, P_XIX, P_XIY) = range(21)
+N_PLANT = 21
 
 
 def pack_plant(p: TwinParams) -> np.ndarray:
@@ -52,6 +57,10 @@ def pack_plant(p: TwinParams) -> np.ndarray:
     v[P_MINGAP] = a.min_gap_fraction * a.air_gap_m
     v[P_KR] = c.stiffness_n_per_m
     v[P_MUR] = c.friction
+    v[P_KU] = ump_stiffness(p)  # MODEL.md §5.1; 0: no pull
+    v[P_DU] = p.motor.air_gap_m
+    v[P_XIX] = p.stator.offset_x_m  # MODEL.md §5.2
+    v[P_XIY] = p.stator.offset_y_m
     return v
 
 
@@ -84,11 +93,20 @@ def accel(x, y, vx, vy, i1, i2, i3, i4, phase, omega, omega_dot, P):
     fy += me * (omega * omega * sph - omega_dot * cph) - P[P_C] * vy
     mx, my = amb_force(x, y, i1, i2, i3, i4, P[P_ETA], P[P_C0], P[P_EXACT] > 0.5, P[P_SAT] > 0.5,
                        P[P_IMAX], P[P_MINGAP])
-    rx, ry = rub_force(x, y, P[P_KR], P[P_MUR], P[P_C0])
+    rx, ry = rub_force(x - P[P_XIX], y - P[P_XIY], P[P_KR], P[P_MUR], P[P_C0])
+    if P[P_KU] != 0.0:
+        ux, uy = ump_force(x, y, P[P_KU], P[P_DU])
+        fx += ux
+        fy += uy
     m = P[P_M]
     return (fx + mx + rx) / m, (fy + my + ry) / m
 
 
 def contact_force(state, P) -> tuple[float, float]:
-    """Rub-impact force (N) at a state, for publishing."""
-    return rub_force(float(state[0]), float(state[1]), P[P_KR], P[P_MUR], P[P_C0])
+    """Rub-impact force (N) at a state, for publishing (the stator offset ξ of MODEL.md §5.2 applied)."""
+    return rub_force(float(state[0]) - P[P_XIX], float(state[1]) - P[P_XIY], P[P_KR], P[P_MUR], P[P_C0])
+
+
+def stator_rho(x, y, P):
+    """|(x, y) − ξ| / c0: > 1 in contact with the stator (arrays or scalars)."""
+    return np.hypot(np.asarray(x) - P[P_XIX], np.asarray(y) - P[P_XIY]) / P[P_C0]
