@@ -325,3 +325,21 @@ def test_classifier_does_not_import_rclpy():
     out = subprocess.run([sys.executable, "-W", "ignore", "-c", probe], capture_output=True, text=True,
                          timeout=120, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_a_run_up_s_growing_envelope_is_transient_not_unbounded():
+    """The unbalance response of a run-up, r ∝ Ω², grows 4x over a window while the speed doubles:
+    the forcing's growth, a transient; the same growth at constant speed stays unbounded."""
+    from rotor_monitor.motion.classifier import classify_window
+    from rotor_monitor.motion.series import make_series
+
+    t = np.linspace(0.0, 1.0, 4001)
+    omega = 2 * np.pi * (40.0 + 40.0 * t)  # 40 -> 80 Hz
+    phase = 2 * np.pi * (40.0 * t + 20.0 * t**2)
+    r = 1e-5 * (omega / omega[0]) ** 2
+    ramp = classify_window(make_series(t, r * np.cos(phase), r * np.sin(phase), phase=phase, air_gap_m=5e-4))
+    assert ramp.cls == "transient" and "spin speed changed" in ramp.reason, ramp.reason
+    steady = 2 * np.pi * 60.0 * t
+    grow = 1e-5 * np.exp(np.log(4.0) * t)
+    fixed = classify_window(make_series(t, grow * np.cos(steady), grow * np.sin(steady), phase=steady, air_gap_m=5e-4))
+    assert fixed.cls == "unbounded", fixed.reason

@@ -119,6 +119,20 @@ def _denoised(series: MotionSeries) -> tuple[MotionSeries, float]:
     return replace(series, x=d.z.real.copy(), y=d.z.imag.copy()), d.gain
 
 
+def _speed_change(series: MotionSeries) -> float | None:
+    """|Ω of the last quarter − Ω of the first| / mean Ω of the window, from the shaft phase (None
+    without it): a run-up or a coast-down (docs/CLASSIFIER.md §3, "Growth ≥ 2×")."""
+    if series.phase is None or len(series.t) < 8:
+        return None
+    n = len(series.t)
+    q = n // 4
+    t, ph = series.t, series.phase
+    w0 = (ph[q] - ph[0]) / (t[q] - t[0])
+    w1 = (ph[-1] - ph[n - 1 - q]) / (t[-1] - t[n - 1 - q])
+    mean = (ph[-1] - ph[0]) / (t[-1] - t[0])
+    return float(abs(w1 - w0) / abs(mean)) if mean != 0 else None
+
+
 def _rho(series: MotionSeries) -> np.ndarray | None:
     """r/c0 of every sample, None without an air gap."""
     return None if series.air_gap_m is None else np.abs(series.z) / series.air_gap_m
@@ -203,6 +217,7 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
         zero_one_K=None if np.isnan(K) else float(K),
         broadband=spec.broadband, spectrum=spec, scale_m=scale, envelope_m=[float(e) for e in env],
         envelope_trend=tau, rub_fraction=rub, rho_max=rho_max, settles_to_period=settles,
+        speed_change=_speed_change(series),
         section_period=per.period, denoised=denoised is not None)
     cls, period, conf, reason = decide(ev, per.period)
     if cls == "periodic" and not series.forced:

@@ -45,6 +45,10 @@ TREND_CHANGE = 1.25
 GROWTH_UNBOUNDED = 2.0
 #: r/c0 beyond which the motion is divergent (§3, "r/c0 > 2").
 RHO_UNBOUNDED = 2.0
+#: A spin speed that changes by more than this share over a window (a run-up or a coast-down) makes
+#: the window a transient (§3): the forcing m e Ω² moves with it (a growing envelope is no divergence),
+#: and its lines sweep across the spectrum (a smeared section and a broadband spectrum are no chaos).
+SPEED_RAMP = 0.05
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,7 @@ class Evidence:
     settles_to_period: int | None = None
     section_period: int | None = None
     denoised: bool = False  # the section and spectrum are of the denoised samples (§2, "Denoising")
+    speed_change: float | None = None  # |Ω_last − Ω_first| / Ω over the window's quarters; None: no phase
 
     def to_dict(self) -> dict:
         def fin(v):
@@ -152,6 +157,10 @@ def decide(ev: Evidence, period: int | None) -> tuple[str, int | None, float, st
     if ev.rho_max is not None and ev.rho_max > RHO_UNBOUNDED:
         return "unbounded", None, 1.0, f"r/c0 reached {ev.rho_max:.3g} > {RHO_UNBOUNDED:g}"
     growth = e1 / e0
+    if ev.speed_change is not None and ev.speed_change > SPEED_RAMP:  # not a steady regime
+        conf = 0.5 + 0.5 * clip01((ev.speed_change - SPEED_RAMP) / SPEED_RAMP)
+        return "transient", None, conf, (f"the spin speed changed by {100 * ev.speed_change:.0f} % over the window "
+                                         "(a run-up or coast-down: the steady classes need a constant speed)")
     growing = unbounded_growth(env)
     if growing is not None:
         return "unbounded", None, growing[0], growing[1]
