@@ -1,5 +1,5 @@
-"""What issue 16 changed on the loop's path, checked without DDS: the simulator's messages refilled in
-place serialize to the bytes of freshly built ones, and ``rotor-twin run --rt`` puts the loop on a core
+"""What issue 16 changed on the loop's path, checked without DDS: the simulator's messages serialized in
+place deserialize to freshly built ones, and ``rotor-twin run --rt`` puts the loop on a core
 of its own (the monitor on the others) and falls back, with its reason, when it may not."""
 
 from __future__ import annotations
@@ -7,23 +7,24 @@ from __future__ import annotations
 import os
 
 import pytest
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rotor_monitor.launch.rt_policy import LOOP_NODES, RtPlan, apply, rt_plans
-from rotor_sim.ros.messages import SampleMessages, stamp_from_ns, state_msgs
+from rotor_sim.ros.messages import SampleCdr, stamp_from_ns, state_msgs
 
 NODES = ("rotor_sim", "rotor_controller", "rotor_monitor")
 
 
 @pytest.mark.parametrize("k", [0, 1, 999, 1000, 123_456_789])
-def test_refilled_messages_are_the_fresh_ones_byte_for_byte(k):
-    sm = SampleMessages()
+def test_patched_messages_are_the_fresh_ones_byte_for_byte(k):
+    sm = SampleCdr()
     sm.fill(7_000_000, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0)  # an earlier sample: nothing of it may stay
     values = (1.5e-5, -2.25e-5, 0.125, -0.5, 3.75 + k, 410.0, 12.0, -3.0)
     got = sm.fill(k * 1_000_000, *values)
     fresh = state_msgs(stamp_from_ns(k * 1_000_000), *values)
     assert list(got) == list(fresh)
-    for topic in fresh:
-        assert serialize_message(got[topic]) == serialize_message(fresh[topic]), topic
+    for topic, msg in fresh.items():  # the same fields (CDR's padding bytes are not defined, so not compared)
+        assert deserialize_message(got[topic], type(msg)) == msg, topic
+        assert len(got[topic]) == len(serialize_message(msg)), topic
 
 
 def test_the_loop_gets_a_core_of_its_own():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -50,29 +51,44 @@ def state_msgs(stamp, x: float, y: float, vx: float, vy: float, phase: float, om
     return {CLOCK: Clock(clock=stamp), DISPLACEMENT: d, VELOCITY: v, SHAFT: s, CONTACT: c}
 
 
-class SampleMessages:
-    """The simulator's messages of a sample, made once and refilled each period (publishing serializes
-    them at once, so the same objects serve every sample): what :func:`state_msgs` builds, without
-    building five messages and their headers 1,000 times a second."""
+class SampleCdr:
+    """The simulator's messages of a sample, serialized: what :func:`state_msgs` builds and
+    ``serialize_message`` turns into CDR, made once as templates and patched in place each period
+    (stamp and values at their byte offsets), so a period costs a few ``struct.pack_into`` and one copy
+    per message instead of building five messages and converting them from Python on every publish
+    (``Publisher.publish`` takes the bytes as they are)."""
+
+    _SENTINELS = (1.0000000000000000e-300, 2.0e-300, 3.0e-300, 4.0e-300, 5.0e-300, 6.0e-300, 7.0e-300, 8.0e-300)
 
     def __init__(self):
-        self.msgs = state_msgs(Time(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        self._d, self._v = self.msgs[DISPLACEMENT], self.msgs[VELOCITY]
-        self._s, self._c, self._clock = self.msgs[SHAFT], self.msgs[CONTACT], self.msgs[CLOCK]
-        self._stamps = [m.header.stamp for m in (self._d, self._v, self._s, self._c)] + [self._clock.clock]
+        from rclpy.serialization import serialize_message
+
+        marked = state_msgs(Time(sec=0x7A5A5A5A, nanosec=0x3B5A5A5A), *self._SENTINELS)
+        self._buf = {t: bytearray(serialize_message(m)) for t, m in marked.items()}
+        self._stamp = {t: self._find(b, struct.pack("<iI", 0x7A5A5A5A, 0x3B5A5A5A)) for t, b in self._buf.items()}
+        # where each of x, y, vx, vy, phase, omega, fx, fy sits: (topic, byte offset)
+        where = (DISPLACEMENT, DISPLACEMENT, VELOCITY, VELOCITY, SHAFT, SHAFT, CONTACT, CONTACT)
+        self._values = [(t, self._find(self._buf[t], struct.pack("<d", v))) for t, v in zip(where, self._SENTINELS)]
+        if any(b[1] != 1 for b in self._buf.values()):  # the offsets above are little-endian CDR
+            raise RuntimeError("SampleCdr: expected CDR_LE serialization")
+        self.fill(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    @staticmethod
+    def _find(buf: bytearray, pattern: bytes) -> int:
+        at = buf.find(pattern)
+        if at < 0 or buf.find(pattern, at + 1) >= 0:
+            raise RuntimeError("SampleCdr: a template field is not where it is expected")
+        return at
 
     def fill(self, k_ns: int, x: float, y: float, vx: float, vy: float, phase: float, omega: float,
-             fx: float, fy: float) -> dict:
-        """The messages of the sample stamped ``k_ns`` (ns), by topic (the same dict every time)."""
+             fx: float, fy: float) -> dict[str, bytes]:
+        """The serialized messages of the sample stamped ``k_ns`` (ns), by topic, in :func:`state_msgs`' order."""
         sec, nsec = divmod(int(k_ns), 1_000_000_000)
-        for st in self._stamps:
-            st.sec, st.nanosec = sec, nsec
-        p, v, f = self._d.point, self._v.vector, self._c.wrench.force
-        p.x, p.y = float(x), float(y)
-        v.x, v.y = float(vx), float(vy)
-        self._s.position[0], self._s.velocity[0] = float(phase), float(omega)
-        f.x, f.y = float(fx), float(fy)
-        return self.msgs
+        for t, at in self._stamp.items():
+            struct.pack_into("<iI", self._buf[t], at, sec, nsec)
+        for (t, at), v in zip(self._values, (x, y, vx, vy, phase, omega, fx, fy)):
+            struct.pack_into("<d", self._buf[t], at, v)
+        return {t: bytes(b) for t, b in self._buf.items()}
 
 
 def currents_msg(stamp, currents) -> JointState:
