@@ -1,6 +1,6 @@
 #!/bin/sh
 # The figures of docs/PHENOMENA.md, exactly as generated (run from the repository root after
-# `make`, i.e. with .venv installed).  About 10 minutes on the shared 2-core machine.
+# `make`, i.e. with .venv installed).  About 20 minutes on the shared 2-core machine (the absorbers' five: 10).
 set -e
 T=.venv/bin/rotor-twin
 D=docs/figures
@@ -33,3 +33,11 @@ $T waterfall --bag runs/runup-off_quasi/bag --out $D --name waterfall-runup-off_
 # off_chaos point) and under the tuned PD; the stator offset is in tests/unit/test_plant_extensions.py
 $T bifurcation --preset off_chaos --param motor.field_current_a --range 0 6 --points 61 --sweep both --out $D --name bifurcation-off_chaos-field_current --no-progress
 $T bifurcation --preset pd_tuned  --param motor.field_current_a --range 0 8 --points 41 --sweep both --out $D --name bifurcation-pd_tuned-field_current --no-progress
+# passive absorbers on the rubbing rotor (MODEL.md §5.3): the clearance (the air gap c0, coils off) swept
+# without an absorber, with a TMD and with an NES, and the maps clearance x TMD / NES stiffness of the motion class
+$T bifurcation --preset off_chaos     --param amb.air_gap_m --range 1e-4 8e-4 --points 36 --sweep both --out $D --name bifurcation-off_chaos-clearance --no-progress
+$T bifurcation --preset off_chaos_tmd --param amb.air_gap_m --range 1e-4 8e-4 --points 36 --sweep both --out $D --name bifurcation-off_chaos_tmd-clearance --no-progress
+$T bifurcation --preset off_chaos_nes --param amb.air_gap_m --range 1e-4 8e-4 --points 36 --sweep both --out $D --name bifurcation-off_chaos_nes-clearance --no-progress
+$T map --preset off_chaos_tmd --x amb.air_gap_m 1e-4 8e-4 12 --y absorber.stiffness_n_per_m 1.5e4 4.5e4 6 --out $D --name regime-map-off_chaos_tmd-clearance-stiffness
+$T map --preset off_chaos_nes --x amb.air_gap_m 1e-4 8e-4 12 --y absorber.cubic_stiffness_n_per_m3 1e10 2.01e12 6 --out $D --name regime-map-off_chaos_nes-clearance-cubic_stiffness
+rm -f $D/regime-map-off_chaos_*.checkpoint.jsonl  # the maps' checkpoints are not kept (an interrupted run resumes)

@@ -28,8 +28,11 @@ SAMPLES = 10_001  # samples 0..10000 of 10 s at 1 kHz
 PINNED = {
     # preset: (peak r/c0, rub periods, window counts)
     "default": (0.5157675242854033, 0, {"transient": 1, "periodic-1": 15}),
-    "off": (1.148818646592976, 2120, {"chaotic": 1, "quasi-periodic": 15}),
+    "off": (1.148818646592976, 2120, {"transient": 1, "quasi-periodic": 15}),
 }
+# The first window of each run spans the 1 s run-up: its spin speed changes by far more than 5 %, so
+# it is `transient` (docs/CLASSIFIER.md: a window over a speed ramp has no stationary attractor to
+# name; before that rule the run-up window of `off` was called chaotic).
 # the same arithmetic on the same kind of machine gives the same bits; 1e-9 leaves room only for
 # a libm that rounds a last digit differently, far below any change of the physics
 RHO_RTOL = 1e-9

@@ -8,8 +8,8 @@ from pathlib import Path
 from rclpy.serialization import deserialize_message, serialize_message
 from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder, twin_bag_writer
 from rotor_sim.model.params import TwinParams, to_ros_yaml
-from rotor_sim.ros.messages import currents_msg, diagnostic, injection_msg, stamp_from_ns, state_msgs
-from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, INJECTION
+from rotor_sim.ros.messages import absorber_msg, currents_msg, diagnostic, injection_msg, stamp_from_ns, state_msgs
+from rotor_sim.ros.topics import ABSORBER, COIL_CURRENTS, DIAGNOSTICS, INJECTION
 
 T = 1_000_000  # 1 kHz
 T0 = 1_700_000_000_000_000_000  # a wall-clock receive time
@@ -32,9 +32,11 @@ def cdr(msg) -> bytes:
 
 
 def sample_msgs(k: int) -> dict:
-    """One sample k of every twin topic, as the nodes publish it (/amb/injection: a commissioning run's)."""
+    """One sample k of every twin topic, as the nodes publish it (/amb/injection: a commissioning run's,
+    /rotor/absorber: a rig's with an absorber)."""
     st = stamp_from_ns(k * T)
     return {**state_msgs(st, 1e-4 * k, -2e-4 * k, 0.5 * k, 0.25, 0.41 * k, 410.0, float(k % 3), 0.0),
+            ABSORBER: absorber_msg(st, 1e-5 * (k % 7), -2e-6 * k),
             COIL_CURRENTS: currents_msg(st, [1.25, 1.5, 1.0, 0.75]),
             INJECTION: injection_msg(st, [0.01 * (k % 5), 0.0], [0.25 + 0.01 * (k % 5), 0.125]),
             DIAGNOSTICS: diagnostic(st, "rotor_sim: simulator", "rotor_sim", "OK", "running", {"k": k})}

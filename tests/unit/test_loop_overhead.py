@@ -7,9 +7,11 @@ from __future__ import annotations
 import os
 
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
+from rosbags.typesys import Stores, get_typestore
 from rotor_monitor.launch.rt_policy import LOOP_NODES, RtPlan, apply, rt_plans
 from rotor_sim.ros.messages import SampleCdr, stamp_from_ns, state_msgs
+from rotor_sim.ros.topics import TOPICS
 
 NODES = ("rotor_sim", "rotor_controller", "rotor_monitor")
 
@@ -22,9 +24,12 @@ def test_patched_messages_are_the_fresh_ones_byte_for_byte(k):
     got = sm.fill(k * 1_000_000, *values)
     fresh = state_msgs(stamp_from_ns(k * 1_000_000), *values)
     assert list(got) == list(fresh)
+    store = get_typestore(Stores.ROS2_JAZZY)  # an independent, strict reader: it refuses a wrong size
     for topic, msg in fresh.items():  # the same fields (CDR's padding bytes are not defined, so not compared)
         assert deserialize_message(got[topic], type(msg)) == msg, topic
-        assert len(got[topic]) == len(serialize_message(msg)), topic
+        typename = TOPICS[topic].type
+        other = store.deserialize_cdr(got[topic], typename)  # raises on a size that is not the message's
+        assert len(store.serialize_cdr(other, typename)) == len(got[topic]), topic
 
 
 def test_the_loop_gets_a_core_of_its_own():

@@ -25,7 +25,7 @@ from pathlib import Path
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rotor_sim.ros.publisher_watch import full_name, gid_hex
-from rotor_sim.ros.topics import COIL_CURRENTS, CONTACT, INJECTION, msg_class, qos_profile
+from rotor_sim.ros.topics import ABSORBER, COIL_CURRENTS, CONTACT, INJECTION, msg_class, qos_profile
 
 from rotor_monitor.live.live_frf import LiveFrf, model_sensitivity, plan_option
 from rotor_monitor.record import cdr_fields
@@ -178,12 +178,15 @@ class Outputs:
             try:
                 self.rerun = open_stream(mode, params.amb.air_gap_m, path=path, url=opt["rerun_url"],
                                          port=opt["rerun_port"], batch_s=opt["rerun_batch_s"],
-                                         commissioning=commissioning is not None)
+                                         commissioning=commissioning is not None,
+                                         absorber=params.absorber.kind != "none")
             except (RuntimeError, ValueError, OSError) as exc:
                 self.log.error(f"rerun {mode}: {exc}; not streaming to rerun")
         raw = {}
         if self.rerun is not None or self.grade is not None:
             raw = {COIL_CURRENTS: [self._currents], CONTACT: [self._contact]}
+        if self.rerun is not None and params.absorber.kind != "none":
+            raw[ABSORBER] = [self._absorber]
         if self.rerun is not None and commissioning is not None:
             self.frf = LiveFrf(commissioning[0])
             self.rerun.commissioning(self.frf, commissioning[1], model_sensitivity(params, self.frf))
@@ -219,6 +222,11 @@ class Outputs:
             changed = self.frf.add(ns // self.period_ns, values[a], values[2 + a])
             if changed:
                 self.rerun.frf_update(ns, changed)
+
+    def _absorber(self, data: bytes) -> None:
+        ns, values = self._parsed(data, cdr_fields.vector)
+        if ns is not None:
+            self.rerun.absorber(ns, values[0], values[1])
 
     def _contact(self, data: bytes) -> None:
         ns, values = self._parsed(data, cdr_fields.wrench_force)

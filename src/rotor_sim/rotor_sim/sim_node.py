@@ -29,7 +29,6 @@ from rotor_sim.engine.sim_stats import SimStats
 from rotor_sim.ros.input_gate import CurrentsGate, Refused
 from rotor_sim.ros.log_throttle import KindThrottle
 from rotor_sim.ros.messages import (
-    SampleCdr,
     currents_from_msg,
     diagnostic,
     injection_msg,
@@ -40,7 +39,9 @@ from rotor_sim.ros.messages import (
 from rotor_sim.ros.node_main import run_node
 from rotor_sim.ros.peer_wait import PeerCounts, missing_peers
 from rotor_sim.ros.publisher_watch import names
+from rotor_sim.ros.sample_publisher import SamplePublisher
 from rotor_sim.ros.topics import (
+    ABSORBER,
     CLOCK,
     COIL_CURRENTS,
     CONTACT,
@@ -90,12 +91,11 @@ class SimNode(TwinNode):
         self.pub_shaft = self.create_publisher(JointState, SHAFT, qos)
         self.pub_contact = self.create_publisher(WrenchStamped, CONTACT, qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, qos)
-        # what the controller reads goes out first and alone; the rest (not on the loop's path) after it: in
-        # lockstep at once (the controller computes meanwhile), in real time once the answer came (flush_aux)
-        self.loop_pubs = ((self.pub_disp, DISPLACEMENT), (self.pub_vel, VELOCITY))
-        self.aux_pubs = ((self.pub_clock, CLOCK), (self.pub_shaft, SHAFT), (self.pub_contact, CONTACT))
-        self.sample_cdr = SampleCdr()  # the sample's messages, serialized in place each period
-        self.aux_pending: dict[str, bytes] | None = None  # real time: the newest sample's aux messages, not yet sent
+        pubs = {CLOCK: self.pub_clock, DISPLACEMENT: self.pub_disp, VELOCITY: self.pub_vel, SHAFT: self.pub_shaft,
+                CONTACT: self.pub_contact}
+        if self.engine.absorber_state is not None:  # x_a − x, y_a − y of a passive absorber (MODEL.md §5.3)
+            pubs[ABSORBER] = self.create_publisher(Vector3Stamped, ABSORBER, qos)
+        self.sample_pub = SamplePublisher(pubs, self.opt["lockstep"])  # displacement and velocity first
         self.engine.injection = injection_from_options(self.opt, self.params.control_period_s)  # commissioning
         self.pub_injection = self.engine.injection and self.create_publisher(JointState, INJECTION, qos)
         if self.engine.injection:
@@ -120,29 +120,12 @@ class SimNode(TwinNode):
 
     # -- publishing ------------------------------------------------------------------------
     def publish_sample(self):
-        """Publish sample k: the state at t_k, with /clock.  Displacement and velocity go out first; /clock,
-        shaft and contact after them, at once in lockstep and in real time once the answer to k arrived
-        (or at the next tick at the latest): the round trip does not wait for them (docs/TOPICS.md)."""
-        self.flush_aux()  # the previous sample's, if its answer never came
-        e, k = self.engine, self.engine.k
-        now = time.perf_counter()
+        """Publish sample k: the state at t_k (:mod:`rotor_sim.ros.sample_publisher`: what goes out when)."""
+        k, now = self.engine.k, time.perf_counter()
         self.stats.sent(k, now)
         self.ticks.sent(k, now)
         self.gate.published(k)
-        fx, fy = e.contact()
-        msgs = self.sample_cdr.fill(k * self.period_ns, *e.state, e.shaft.phase, e.shaft.omega, fx, fy)
-        for pub, topic in self.loop_pubs:
-            pub.publish(msgs[topic])
-        self.aux_pending = msgs
-        if self.opt["lockstep"]:
-            self.flush_aux()
-
-    def flush_aux(self):
-        """Send the pending sample's /clock, shaft and contact messages (nothing when none is pending)."""
-        msgs, self.aux_pending = self.aux_pending, None
-        if msgs is not None:
-            for pub, topic in self.aux_pubs:
-                pub.publish(msgs[topic])
+        self.sample_pub.publish(self.engine, k * self.period_ns)
 
     def sim_time_ns(self) -> int:
         return self.engine.k * self.period_ns
@@ -212,7 +195,7 @@ class SimNode(TwinNode):
         self.last_accepted = time.monotonic()
         k_ans = stamp_ns // self.period_ns
         self.stats.answered(k_ans, time.perf_counter())
-        self.flush_aux()  # the answer is in: the rest of the sample goes out now
+        self.sample_pub.flush()  # the answer is in: the rest of the sample goes out now
         self.since_current = 0
         if self.failsafe_on and self.may_release():
             self.failsafe_on = False
@@ -246,7 +229,7 @@ class SimNode(TwinNode):
         return False
 
     def on_timer(self):
-        self.flush_aux()
+        self.sample_pub.flush()
         if self.ticks.wall0 is not None:
             self.run_due_ticks()
 
@@ -297,7 +280,7 @@ class SimNode(TwinNode):
         dur = self.opt["duration_s"]
         if dur > 0 and e.k * self.params.control_period_s >= dur - 1e-12:
             self.finished.set_result(True)
-            self.flush_aux()  # the last sample goes out whole
+            self.sample_pub.flush()  # the last sample goes out whole
 
     def resend(self):
         """Lockstep: start once the peers are there; republish a sample whose answer is overdue."""

@@ -16,9 +16,11 @@ with the held pole currents (``rk4_held``, the nonlinear plant), the PD law of
 :mod:`rotor_controller.law.pd_law` answers each sample, the answer goes through the engine's
 :class:`DelayLine`, and the test current is added to what the amplifiers hold.  With a zero signal
 and ``state0`` given this is :func:`rotor_controller.offline.closed_loop.simulate_sampled` sample for
-sample.  Per frequency the single-bin DFT of every averaging block (whole cycles: no leakage) is
-taken at the block's frequency, referred to the phase origin of its segment, and the blocks are
-averaged (H1: S = Σ U E* / Σ |E|²).
+sample.  With a passive absorber (MODEL.md §5.3) the engine carries it (the 8-state kernel, the absorber
+starting at rest on the disk) and the model's plant has its states (:func:`sampled_loop`), so the
+measurement and :func:`model_curve` both see the TMD's two modes.  Per frequency the single-bin DFT of
+every averaging block (whole cycles: no leakage) is taken at the block's frequency, referred to the
+phase origin of its segment, and the blocks are averaged (H1: S = Σ U E* / Σ |E|²).
 """
 
 from __future__ import annotations

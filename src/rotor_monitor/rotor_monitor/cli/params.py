@@ -12,8 +12,9 @@ import math
 from dataclasses import asdict
 
 from rotor_sim.analysis.linear import frequencies, linear_bearing, stability
-from rotor_sim.model.groups import groups, pole_constant, sag_of
+from rotor_sim.model.groups import groups, pole_constant
 from rotor_sim.model.params import TwinParams, to_ros_yaml
+from rotor_sim.physics.absorber_force import loaded_sag
 
 from rotor_monitor.cli.common import add_param_args, json_safe, params_from_args
 
@@ -47,7 +48,7 @@ def derived(p: TwinParams, source: str) -> dict:
             **asdict(lb),
         },
         "groups": groups(p).to_dict(),
-        "static_sag_m": sag_of(p),
+        "static_sag_m": loaded_sag(p),  # the disk and what it carries (an absorber, MODEL.md §5.3)
         "control_period_s": p.control_period_s,
         "substeps_per_period": p.substeps,
         "frequencies": frequencies(p),

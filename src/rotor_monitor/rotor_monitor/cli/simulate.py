@@ -59,6 +59,11 @@ def trajectory(p: TwinParams, n_periods: int, law: str = "sampled", run_up_s: fl
 
     if run_up_s <= 0:
         return (simulate_sampled if law == "sampled" else simulate_continuous)(p, n_periods=n_periods)
+    if law == "continuous" and p.absorber.kind != "none":
+        from rotor_sim.model.params import ParameterError
+
+        raise ParameterError(f"--law continuous with --run-up: not with an absorber (absorber.kind "
+                             f"{p.absorber.kind}); use --law sampled, or --run-up 0")
     G = law_vector(p)
     speed = p.rotor.spin_speed_rad_s
     eng = SimEngine(p, omega0=0.0, unbounded_rho=math.inf)  # offline: integrated on however far it goes

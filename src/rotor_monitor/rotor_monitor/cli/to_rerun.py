@@ -20,6 +20,7 @@ from pathlib import Path
 from rotor_sim.model.params import ParameterError, TwinParams
 from rotor_sim.ros.stamp_join import StampJoin
 from rotor_sim.ros.topics import (
+    ABSORBER,
     COIL_CURRENTS,
     CONTACT,
     DISPLACEMENT,
@@ -39,7 +40,7 @@ from rotor_monitor.record.bag_recovery import read_messages
 from rotor_monitor.record.topic_recorder import SampleSequence, sample_index
 
 #: the topics drawn or classified, and their types
-DRAWN = {name: TOPICS[name].type for name in (DISPLACEMENT, VELOCITY, SHAFT, COIL_CURRENTS, CONTACT)}
+DRAWN = {name: TOPICS[name].type for name in (DISPLACEMENT, VELOCITY, SHAFT, COIL_CURRENTS, CONTACT, ABSORBER)}
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -114,6 +115,9 @@ class MonitorReplay:
         elif topic == COIL_CURRENTS:
             if len(msg.effort) == 4 and self._ok(ns, msg.effort):
                 self.stream.currents(ns, msg.effort)
+        elif topic == ABSORBER:
+            if self._ok(ns, (msg.vector.x, msg.vector.y)):
+                self.stream.absorber(ns, msg.vector.x, msg.vector.y)
         elif self._ok(ns, (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z)):
             self.stream.contact(ns, msg.wrench.force.x, msg.wrench.force.y)
 
@@ -164,7 +168,8 @@ def convert(bag: str | Path, out: str | Path, batch_s: float = 0.0, window_rev: 
     default_window, default_hop, join_max = _monitor_defaults()
     messages = read_messages(bag, DRAWN)
     first = next(messages, None)  # a damaged bag raises here, before the .rrd is created
-    stream = open_stream("save", params.amb.air_gap_m, path=out, batch_s=batch_s)
+    stream = open_stream("save", params.amb.air_gap_m, path=out, batch_s=batch_s,
+                         absorber=params.absorber.kind != "none")
     replay = MonitorReplay(stream, params, window_rev or default_window, hop_rev or default_hop, classify, join_max)
     try:
         for m in ([first] if first else []):

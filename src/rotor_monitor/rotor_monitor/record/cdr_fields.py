@@ -50,6 +50,11 @@ def point(data: bytes) -> tuple[float, float, float]:
     return _doubles_after_header(data, 3)
 
 
+def vector(data: bytes) -> tuple[float, float, float]:
+    """``geometry_msgs/Vector3Stamped``: x, y, z."""
+    return _doubles_after_header(data, 3)
+
+
 def wrench_force(data: bytes) -> tuple[float, float, float]:
     """``geometry_msgs/WrenchStamped``: the force's x, y, z."""
     return _doubles_after_header(data, 3)

@@ -19,6 +19,11 @@ from point to point in the dimensionless units of :mod:`.scaling`, so a group th
 
 At every point the section radius ρ = r/c0 of the recorded revolutions is kept (the diagram
 plots the last ``n_keep`` of them) with the point's reference label.
+
+A rig with a passive absorber (``absorber.kind`` tmd or nes, MODEL.md §5.3) is swept on its eight
+states (:mod:`.absorber_labels`): the absorber's state is continued with the disk's, its parameters
+``absorber.*`` may be swept, and the labels (period, λ, peak r/c0) are those of the eight-state loop.
+Without an absorber the sweep runs the 4-state kernels exactly as before.
 """
 
 from __future__ import annotations
@@ -28,35 +33,28 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from rotor_controller.offline.closed_loop import batch_poincare, poincare_phases
 from rotor_sim.model.groups import GROUP_NAMES, params_from_groups
 from rotor_sim.model.params import ParameterError, TwinParams, field_specs, from_flat
 
-from rotor_monitor.sweeps.reference_labels import RHO_UNBOUNDED, ReferenceLabel, dense_check, label_points
-from rotor_monitor.sweeps.scaling import state_scale
+from rotor_monitor.sweeps.absorber_labels import dense_check, label_points, start_states, state_width, transient
+from rotor_monitor.sweeps.reference_labels import RHO_UNBOUNDED, ReferenceLabel
+from rotor_monitor.sweeps.scaling import scale_of
 
 #: command-line spellings of the gains: k_p, k_d in groups are p, d (MODEL.md §2)
 ALIASES = {"kp": "p", "kd": "d", "Omega_bar": "Omega"}
 SWEEPABLE = tuple(n for n in GROUP_NAMES) + ("sigma",)
 
 
-#: sections whose parameters the sweep kernels do not carry (MODEL.md §5.3: the absorber's four
-#: extra states are integrated by the offline absorber loop only): a sweep of them would change nothing
-NOT_SWEPT = ("absorber",)
-
-
 def si_names() -> tuple[str, ...]:
-    """The SI parameters a sweep may step (``section.field`` of every real-valued parameter the
-    kernels carry)."""
-    return tuple(f"{s}.{f.name}" for s, f in field_specs() if f.type in ("float", float) and s not in NOT_SWEPT)
+    """The SI parameters a sweep may step (``section.field`` of every real-valued parameter, the
+    absorber's too)."""
+    return tuple(f"{s}.{f.name}" for s, f in field_specs() if f.type in ("float", float))
 
 
 def group_name(name: str) -> str:
     """The group a sweep parameter name refers to (``kp`` → ``p``, ``kd`` → ``d``), or an SI
     parameter ``section.field`` as it is (e.g. ``motor.field_current_a``)."""
     if "." in name:
-        if name.partition(".")[0] in NOT_SWEPT:
-            raise ParameterError(f"--param: {name!r}: the sweeps do not carry the absorber yet (MODEL.md §5.3)")
         if name not in si_names():
             raise ParameterError(f"--param: unknown {name!r}; accepted: a group ({', '.join(SWEEPABLE)}, kp, kd) "
                                  "or a real-valued parameter section.field of docs/PARAMETERS.md")
@@ -103,10 +101,10 @@ class SweepResult:
     values: np.ndarray
     directions: tuple[str, ...]
     rho: np.ndarray  # (n_branch, N, n_keep)
-    section: np.ndarray  # (n_branch, N, n_keep, 4) dimensionless (u, v, u', v')
+    section: np.ndarray  # (n_branch, N, n_keep, 4) dimensionless (u, v, u', v') of the disk
     labels: list[list[ReferenceLabel]]
     restarted: np.ndarray  # (n_branch, N) bool: started from rest after an unbounded point
-    final: np.ndarray  # (n_branch, N, 4) dimensionless state at the end of each point
+    final: np.ndarray  # (n_branch, N, 4 or 8) dimensionless state at the end of each point (8: with the absorber)
     fixed: dict = field(default_factory=dict)
     preset: str = ""
     mode: str = ""
@@ -184,7 +182,8 @@ def sweep(param: str, values: Sequence[float], base: TwinParams, direction: str 
     max_record : revolutions recorded at most at one point while its label is transient
         (:func:`.reference_labels.label_points`; default 4 × n_record).
     n_keep : recorded section points kept per point for the diagram.
-    state0 : SI start state of the first point of every branch (default rest at the centre).
+    state0 : SI start state of the first point of every branch (default rest at the centre); with an
+        absorber 8 values, or 4 (the absorber then starts at the disk's place and velocity).
     progress : True for a tqdm bar, or a tqdm-like object with ``update``.
     threads : numba threads of the Lyapunov pairs' one-revolution calls, or "auto" to choose by
         timing (:func:`.reference_labels.benettin`); the results do not depend on it.
@@ -202,8 +201,10 @@ def sweep(param: str, values: Sequence[float], base: TwinParams, direction: str 
     section = np.full((nb, vals.size, n_keep, 4), np.nan)
     labels: list[list[ReferenceLabel | None]] = [[None] * vals.size for _ in range(nb)]
     restarted = np.zeros((nb, vals.size), dtype=bool)
-    finals = np.full((nb, vals.size, 4), np.nan)
-    z = np.zeros((nb, 4)) if state0 is None else np.tile(np.asarray(state0, float) / state_scale(pts[0]), (nb, 1))
+    w = state_width(pts)  # 4, or 8 with an absorber
+    finals = np.full((nb, vals.size, w), np.nan)
+    z = np.zeros((nb, w)) if state0 is None else np.tile(start_states(pts[:1], [state0])[0] / scale_of(pts[0], w),
+                                                            (nb, 1))
 
     total = planned_revolutions(vals.size, nb, n_transient, n_record, n_dense, n_transient_first)
     bar = _progress(progress, total, f"sweep {g}")
@@ -211,10 +212,10 @@ def sweep(param: str, values: Sequence[float], base: TwinParams, direction: str 
         for step in range(vals.size):
             idx = [order[step] for _, order in orders]
             here = [pts[i] for i in idx]
-            s = np.stack([z[b] * state_scale(here[b]) for b in range(nb)])
+            s = np.stack([z[b] * scale_of(here[b], w) for b in range(nb)])
             nt = n_transient if step > 0 else max(n_transient, n_transient_first)
             if nt > 0:
-                _, s = batch_poincare(here, nt, steps_per_rev, s, poincare_phases(here))
+                s = transient(here, nt, steps_per_rev, s)
                 _tick(bar, nb * nt)
             tick = (lambda k: _tick(bar, nb * k)) if bar is not None else None
             labs, sec, fin = label_points(here, s, n_record, steps_per_rev, max_record, progress=tick, threads=threads)
@@ -224,13 +225,13 @@ def sweep(param: str, values: Sequence[float], base: TwinParams, direction: str 
                 k = idx[b]
                 lab = labs[b]
                 labels[b][k] = lab
-                zs = sec[b, -n_keep:] / state_scale(here[b])
+                zs = sec[b, -n_keep:, :4] / scale_of(here[b])
                 section[b, k] = zs
                 rho[b, k] = np.hypot(zs[:, 0], zs[:, 1])
-                zf = fin[b] / state_scale(here[b])
+                zf = fin[b] / scale_of(here[b], w)
                 finals[b, k] = zf
                 if lab.kind == "unbounded" or not np.all(np.isfinite(zf)) or np.hypot(zf[0], zf[1]) > RHO_UNBOUNDED:
-                    zf = np.zeros(4)  # the next point starts at rest at the centre
+                    zf = np.zeros(w)  # the next point starts at rest at the centre
                     if step + 1 < vals.size:
                         restarted[b, orders[b][1][step + 1]] = True
                 z[b] = zf

@@ -18,7 +18,7 @@ import numpy as np
 from rotor_controller.law.pd_law import law_vector
 from rotor_controller.offline.closed_loop import batch_inputs, poincare_phases, rk4_pd
 from rotor_sim.jit import njit, prange
-from rotor_sim.model.params import TwinParams
+from rotor_sim.model.params import ParameterError, TwinParams
 from rotor_sim.physics.integrators import as_state
 from rotor_sim.physics.plant import P_C0, P_XIX, P_XIY, pack_plant
 
@@ -33,6 +33,14 @@ def chunks(n_rev: int, progress=None, size: int = CHUNK_REV):
     n_rev = int(n_rev)
     step = n_rev if progress is None else int(size)
     return [(r0, min(step, n_rev - r0)) for r0 in range(0, n_rev, max(step, 1))]
+
+
+def require_disk_only(p: TwinParams, what: str) -> None:
+    """Refuse a point with an absorber (MODEL.md §5.3) in ``what``, which integrates the disk's four states
+    only and would ignore it; the reference labels (``rotor-twin bifurcation``, ``map``) carry it."""
+    if p.absorber.kind != "none":
+        raise ParameterError(f"absorber.kind: {what} integrates the disk alone and would ignore the "
+                             f"{p.absorber.kind}; rotor-twin bifurcation (reference classes) and map carry it")
 
 
 @njit
@@ -91,6 +99,7 @@ def dense_orbit(p: TwinParams, state0, n_rev: int, steps_per_rev: int = 400, sam
     :data:`CHUNK_REV`; the kernel then runs in whole revolutions per call, which gives the same
     numbers bit for bit (the phase of a step depends only on its place in its revolution).
     """
+    require_disk_only(p, "a dense orbit (rotor-twin orbit, waterfall, --classes window)")
     if steps_per_rev % samples_per_rev:
         raise ValueError(f"samples_per_rev {samples_per_rev} must divide steps_per_rev {steps_per_rev}")
     stride = steps_per_rev // samples_per_rev
@@ -126,6 +135,8 @@ def contact_stats(points: list[TwinParams], states0, n_rev: int, steps_per_rev: 
     step can be missed, which is why a grazing threshold is applied by the caller.
     """
     n = len(points)
+    for q in points:
+        require_disk_only(q, "dense_orbit.contact_stats")
     P, G, om = batch_inputs(points)
     if phase0 is None:
         phase0 = poincare_phases(points)

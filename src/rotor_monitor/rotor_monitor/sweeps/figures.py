@@ -259,6 +259,7 @@ def map_figure(result, path, title: str = ""):
     for axis in (ax, lam_ax):
         axis.set_xlabel(GROUP_LABELS.get(s.x, s.x))
         axis.set_ylabel(GROUP_LABELS.get(s.y, s.y))
+        axis.ticklabel_format(style="sci", scilimits=(-3, 4))  # SI axes (a clearance in m): ticks that fit
     fig.suptitle(title or f"regime map: {s.x} × {s.y}", fontsize=10)
     return _save(fig, path)
 

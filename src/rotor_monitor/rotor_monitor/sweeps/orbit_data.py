@@ -11,7 +11,7 @@ from rotor_controller.offline.closed_loop import batch_inputs, batch_pd, batch_p
 from rotor_sim.jit import JIT_ENABLED
 from rotor_sim.model.params import TwinParams
 
-from rotor_monitor.sweeps.dense_orbit import CHUNK_REV, chunks, dense_orbit
+from rotor_monitor.sweeps.dense_orbit import CHUNK_REV, chunks, dense_orbit, require_disk_only
 from rotor_monitor.sweeps.dense_orbit import warm_up as warm_up_dense
 from rotor_monitor.sweeps.scaling import to_scaled
 
@@ -51,6 +51,7 @@ def settle(p: TwinParams, state0=None, n_transient: int = 500, steps_per_rev: in
     """
     if p.rotor.spin_speed_rad_s <= 0:
         raise ValueError("rotor.spin_speed_rad_s: a Poincaré section needs a turning shaft")
+    require_disk_only(p, "rotor-twin orbit")
     s = np.zeros((1, 4)) if state0 is None else np.asarray(state0, float).reshape(1, 4)
     if n_transient <= 0:
         return s[0].copy()

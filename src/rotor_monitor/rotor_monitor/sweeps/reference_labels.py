@@ -76,7 +76,7 @@ from rotor_sim.model.params import TwinParams
 
 from rotor_monitor.motion.window_vote import class_name
 from rotor_monitor.sweeps.dense_orbit import contact_stats
-from rotor_monitor.sweeps.scaling import revolution_tau, state_scale
+from rotor_monitor.sweeps.scaling import revolution_tau, state_scale, to_scaled
 
 PERIOD_TOL = 1e-6
 PERIOD_FLOOR = 1e-10
@@ -199,8 +199,8 @@ def decide(period: int, settled: bool, lam: float, finite: bool, rho_section_max
 
 def label_from_record(section_si: np.ndarray, lam: float, p: TwinParams, rho_max=math.nan,
                       contact_fraction=math.nan, n_total: int | None = None) -> ReferenceLabel:
-    """Label one point from its recorded section (n_rec, 4) SI and its exponent (1/τ)."""
-    z = section_si / state_scale(p)
+    """Label one point from its recorded section (n_rec, 4 or 8) SI and its exponent (1/τ)."""
+    z = to_scaled(section_si, p)  # (n_rec, 4), or 8 with an absorber: the period test sees all
     finite = bool(np.all(np.isfinite(z)))
     rho_sec = float(np.max(np.hypot(z[:, 0], z[:, 1]))) if finite else math.inf
     period, best, err, settled, contracting = 0, 0, math.nan, False, False
@@ -222,6 +222,8 @@ class _Packed:
     """Kernel inputs of N points, each duplicated (fiducial i, perturbed N + i)."""
 
     def __init__(self, points: list[TwinParams]):
+        if any(q.absorber.kind != "none" for q in points):  # 8 states: sweeps.absorber_labels labels them
+            raise ValueError("points: a point with an absorber has 8 states; label it with sweeps.absorber_labels")
         P, G, om = batch_inputs(points)
         phi = poincare_phases(points)
         self.P, self.G = np.concatenate([P, P]), np.concatenate([G, G])

@@ -1,9 +1,9 @@
 """2-D regime maps: the motion class, period, largest Lyapunov exponent λ and peak r/c0 over a
 grid of two dimensionless groups (MODEL.md §2), each point labelled from rest.
 
-A map point is a :func:`~rotor_monitor.sweeps.reference_labels.reference_labels` label of the
-point where the x group and the y group take their grid values on a preset's rig (other groups
-the preset's, or ``fixed``).  Every point starts at rest at the bearing centre (no continuation),
+A map point is a :func:`~rotor_monitor.sweeps.absorber_labels.reference_labels` label (4 states, or 8
+with an absorber) of the point where the x group and the y group take their grid values on a preset's rig
+(other groups the preset's, or ``fixed``).  Every point starts at rest at the bearing centre (no continuation),
 so the points are independent and the map is embarrassingly parallel: they are computed in
 *batches* of neighbouring points, one task each, by an executor of :mod:`.map_cluster` (a local
 process pool, or a Dask distributed cluster).
@@ -43,8 +43,8 @@ import numpy as np
 from rotor_sim.model.params import ParameterError, TwinParams
 
 from rotor_monitor.motion.window_vote import class_name
+from rotor_monitor.sweeps.absorber_labels import reference_labels  # 4 states, or 8 with an absorber
 from rotor_monitor.sweeps.bifurcation import apply_values, group_name
-from rotor_monitor.sweeps.reference_labels import reference_labels
 
 #: compute seconds a task aims at (the batch size is chosen from the measured per-point cost): above
 #: 1 s, so that a task is at least a second of work in spite of the spread of the points' costs

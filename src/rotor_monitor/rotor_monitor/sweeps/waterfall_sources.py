@@ -21,7 +21,7 @@ import numpy as np
 from rotor_sim.model.params import ParameterError, TwinParams
 
 from rotor_monitor.sweeps.bifurcation import group_name, planned_revolutions, point_at, sweep
-from rotor_monitor.sweeps.dense_orbit import dense_orbit
+from rotor_monitor.sweeps.dense_orbit import dense_orbit, require_disk_only
 from rotor_monitor.sweeps.orbit_data import whirl_spectrum
 from rotor_monitor.sweeps.scaling import state_scale
 from rotor_monitor.sweeps.waterfall import Waterfall
@@ -39,6 +39,7 @@ def sweep_waterfall(param: str, values, base: TwinParams, direction: str = "up",
     """
     if direction not in ("up", "down"):
         raise ParameterError(f"--sweep: expected up or down, got {direction!r}")
+    require_disk_only(base, "rotor-twin waterfall")  # before the sweep, not after it
     if steps_per_rev % samples_per_rev:
         raise ParameterError(f"--samples-per-rev: must divide --steps-per-rev {steps_per_rev}, got {samples_per_rev}")
     g = group_name(param)

@@ -1,10 +1,11 @@
 """The default Rerun layout of the twin (sent with the data; rerun-sdk 0.41).
 
 Left, the time series against ``sim_time``: r/c0 with the contact line and the rub onsets, the
-contact force with its onsets, the four pole currents, and (tabs) x, y and the classifier's
-confidence.  Right: the orbit of the last ``orbit_window_s`` over the stator circle next to the
-Poincaré map of the last ``poincare_window_s`` (points coloured by their window's class), the
-spectrum of the window at the time cursor, and the class timeline (tab: the rub events).
+contact force with its onsets, the four pole currents, and (tabs) x, y, the classifier's
+confidence and, with a passive absorber, its displacement relative to the disc.  Right: the
+orbit of the last ``orbit_window_s`` over the stator circle next to the Poincaré map of the last
+``poincare_window_s`` (points coloured by their window's class), the spectrum of the window at
+the time cursor, and the class timeline (tab: the rub events).
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ def _recent(seconds: float) -> rrb.VisibleTimeRange:
 
 
 def blueprint(orbit_window_s: float = 0.5, poincare_window_s: float = 10.0,
-              commissioning: bool = False) -> rrb.Blueprint:
+              commissioning: bool = False, absorber: bool = False) -> rrb.Blueprint:
     """The layout: the time series on the left; orbit, Poincaré map, spectrum and class timeline on the right
-    (``commissioning``: the measured sensitivity and its phase in the first tabs of the bottom right)."""
+    (``commissioning``: the measured sensitivity and its phase in the first tabs of the bottom right;
+    ``absorber``: a tab with the absorber's displacement relative to the disc beside x, y)."""
     margin = 0.3
     spectrum_bounds = rrb.VisualBounds2D(x_range=[-SPECTRUM_ORDERS - margin, SPECTRUM_ORDERS + margin],
                                          y_range=[-SPECTRUM_HEIGHT - margin, margin])
@@ -39,6 +41,8 @@ def blueprint(orbit_window_s: float = 0.5, poincare_window_s: float = 10.0,
                 rrb.Tabs(
                     rrb.TimeSeriesView(origin="/displacement", name="x, y [mm] and air gap"),
                     rrb.TimeSeriesView(origin=CONFIDENCE, name="class confidence"),
+                    *([rrb.TimeSeriesView(origin="/absorber", name="absorber relative to the disc [mm]")]
+                      if absorber else []),
                 ),
             ),
             rrb.Vertical(

@@ -126,6 +126,8 @@ class RerunStream:
         self._cur: list[float] = []
         self._f_t: list[int] = []
         self._f: list[float] = []
+        self._a_t: list[int] = []  # a passive absorber's displacement relative to the disc (MODEL.md §5.3)
+        self._a: list[float] = []
         self._ev_t: list[int] = []
         self._ev: list[str] = []
         self._onset_t: list[int] = []
@@ -153,6 +155,8 @@ class RerunStream:
         log("/rho/value", rr.SeriesLines(names=["r/c0"], colors=[[40, 160, 80]], **peaks), static=True)
         log("/rho/air_gap", rr.SeriesLines(names=["contact (r = c0)"], colors=[[128, 128, 128]]), static=True)
         log("/currents", rr.SeriesLines(names=list(POLES), **peaks), static=True)
+        log("/absorber", rr.SeriesLines(names=["x_a - x", "y_a - y"], colors=[[40, 120, 220], [230, 80, 30]], **peaks),
+            static=True)
         log("/rub/force", rr.SeriesLines(names=["|F_contact|"], colors=[[200, 40, 40]], **peaks), static=True)
         onset = rr.SeriesPoints(names=["rub onset"], colors=[[200, 40, 40]], markers=["cross"], marker_sizes=[6.0])
         log("/rub/onset", onset, static=True)
@@ -169,6 +173,11 @@ class RerunStream:
     def currents(self, t_ns: int, currents) -> None:
         self._cur_t.append(t_ns)
         self._cur.extend(float(c) for c in currents[:4])
+
+    def absorber(self, t_ns: int, dx: float, dy: float) -> None:
+        """The absorber's displacement relative to the disc (m; drawn in mm)."""
+        self._a_t.append(t_ns)
+        self._a.extend((dx, dy))
 
     def contact(self, t_ns: int, fx: float, fy: float) -> None:
         f = math.hypot(fx, fy)
@@ -232,6 +241,10 @@ class RerunStream:
             n = len(self._cur_t)
             self._send("/currents", self._cur_t, rr.Scalars.columns(scalars=np.asarray(self._cur)).partition([4] * n))
             self._cur_t, self._cur = [], []
+        if self._a_t:
+            n = len(self._a_t)
+            self._send("/absorber", self._a_t, rr.Scalars.columns(scalars=np.asarray(self._a) * MM).partition([2] * n))
+            self._a_t, self._a = [], []
         if self._f_t:
             self._send("/rub/force", self._f_t, rr.Scalars.columns(scalars=np.asarray(self._f)))
             self._f_t, self._f = [], []
@@ -285,7 +298,7 @@ def stop_server(proc: subprocess.Popen) -> None:
 
 def open_stream(mode: str, air_gap_m: float, *, path: str | Path | None = None, url: str = "",
                 port: int = 9876, recording_id: str | None = None, batch_s: float = 0.0,
-                commissioning: bool = False) -> RerunStream | None:
+                commissioning: bool = False, absorber: bool = False) -> RerunStream | None:
     """A :class:`RerunStream` on the sink ``mode`` (``off`` gives None).
 
     ``batch_s``: simulated time per batch; 0 = ``SAVE_BATCH_S`` for ``save``, else ``LIVE_BATCH_S``.
@@ -293,14 +306,15 @@ def open_stream(mode: str, air_gap_m: float, *, path: str | Path | None = None, 
     ``spawn`` starts a viewer (needs a display); ``serve`` starts a gRPC server bound to
     127.0.0.1:``port`` only (the SDK's own server would listen on every interface) and streams
     to it; a viewer connects with ``rerun rerun+http://127.0.0.1:PORT/proxy``.  ``commissioning``: the
-    layout shows the measured sensitivity first (:mod:`.frf_view`).
+    layout shows the measured sensitivity first (:mod:`.frf_view`); ``absorber``: it has a tab for a passive
+    absorber's displacement relative to the disc.
     """
     if mode not in MODES:
         raise ValueError(f"rerun: {mode!r}; accepted: {', '.join(MODES)}")
     if mode == "off":
         return None
     rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
-    bp = blueprint(commissioning=commissioning)
+    bp = blueprint(commissioning=commissioning, absorber=absorber)
     server = None
     if mode == "save":
         if not path:

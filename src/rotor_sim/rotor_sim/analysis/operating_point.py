@@ -32,6 +32,12 @@ or exact bearing pulls the rotor to the stator).  And the slowest mode must deca
 ``MIN_DECAY_PER_S``: a barely damped loop (``k_d = 0``, ``bias_only``, a slow derivative filter)
 is linearly stable, yet any disturbance carries its orbit over the saddle.  The check depends on
 the target set only, never on the path to it.
+
+A passive absorber (MODEL.md §5.3) joins the plant with the states of
+:func:`rotor_sim.analysis.linear.absorber_coupling` (a TMD's four, a NES's two velocities: with no
+linear spring at d = 0 a NES is a mass on its damper), the shaft linearised at the sag of m + m_a.
+A NES's one new mode is the real relaxation of the sink's velocity on the disk; it moves the sink,
+not the rotor, so the decay requirement leaves it out (:func:`rotor_radius`).
 """
 
 from __future__ import annotations
@@ -41,8 +47,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rotor_sim.model.groups import effective_bias, effective_gains, pole_constant, sag_of
+from rotor_sim.analysis.linear import absorber_coupling
+from rotor_sim.model.groups import effective_bias, effective_gains, pole_constant
 from rotor_sim.model.params import TwinParams
+from rotor_sim.physics.absorber_force import loaded_sag
 from rotor_sim.physics.ump_force import ump_stiffness
 
 #: the largest r/c0 a predicted orbit may reach (the stator is at 1)
@@ -80,12 +88,12 @@ def bearing_linear(p: TwinParams) -> tuple[float, float]:
 
 def shaft_matrices(p: TwinParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Linearised shaft force at the sag: ``F = −(K0 + cos 2φ Kc + sin 2φ Ks) q + sin/cos 2φ f2``
-    (K0 less a motor's negative stiffness α_u k_u, MODEL.md §5.1).
+    (K0 less a motor's negative stiffness α_u k_u, MODEL.md §5.1; at the sag of m + m_a with an absorber).
 
     Returns (K0, Kc, Ks, f2) with f2 such that the pure 2Ω forcing of eq. (15) is
     ``f2[0] (sin 2φ, −cos 2φ)`` (N)."""
     r = p.rotor
-    ys = sag_of(p)
+    ys = loaded_sag(p)
     k, kn, dk, dkn = (r.stiffness_n_per_m, r.cubic_stiffness_n_per_m3, r.stiffness_asymmetry_n_per_m,
                       r.cubic_stiffness_asymmetry_n_per_m3)
     s0 = dk + dkn * ys**2
@@ -154,7 +162,8 @@ def _rotation(omega: float, t: float) -> np.ndarray:
 
 def _period_maps(p: TwinParams, omega: float, phases: np.ndarray) -> np.ndarray:
     """Transition matrices over one control period, one per start phase: (N, 10, 10) on
-    (x, y, vx, vy, i_x, i_y, cos φ, sin φ, cos 2φ, sin 2φ); the currents are held.
+    (x, y, vx, vy, i_x, i_y, cos φ, sin φ, cos 2φ, sin 2φ); the currents are held.  An absorber's
+    states follow vy (:func:`rotor_sim.analysis.linear.absorber_coupling`; (N, 10 + n_a, 10 + n_a)).
 
     RK4 of the linear periodic ODE for the plant rows; the phasors' rows are exact rotations."""
     m, c = p.rotor.mass_kg, p.rotor.damping_ns_per_m
@@ -165,23 +174,33 @@ def _period_maps(p: TwinParams, omega: float, phases: np.ndarray) -> np.ndarray:
     Fe[0, 0] = Fe[1, 1] = p.rotor.eccentricity_m * omega**2  # unbalance m e Ω² (cos φ, sin φ)
     Fe[0, 3], Fe[1, 2] = f2[0] / m, -f2[0] / m  # sag forcing, eq. (15)
     w_fast = max(math.sqrt(abs(K0[1, 1] + abs(Kc).max() + ks) / m) + c / m, 2.0 * omega)
+    Ac = absorber_coupling(p)
+    npl = Ac.shape[0]  # the plant's states: 4, or 4 + the absorber's
+    if npl > 4:  # the absorber's own rates: √(k_a/μ) + c_a/μ, 1/μ = 1/m_a + 1/m
+        a = p.absorber
+        inv_mu = 1.0 / a.mass_kg + 1.0 / m
+        w_fast = max(w_fast, math.sqrt(a.stiffness_n_per_m * inv_mu) + a.damping_ns_per_m * inv_mu)
+    nw = npl + 6
     n_sub = max(2, math.ceil(T * w_fast / 0.2))
     h = T / n_sub
     N = len(phases)
-    Y = np.zeros((N, 4, 10))
-    Y[:, :, :4] = np.eye(4)
+    Y = np.zeros((N, npl, nw))
+    Y[:, :, :npl] = np.eye(npl)
     ts = 0.5 * h * np.arange(2 * n_sub + 1)
     ph = 2.0 * (phases[None, :] + omega * ts[:, None])  # (stage time, phase)
     Kt = ((K0 + ks * np.eye(2))[None, None] + np.cos(ph)[..., None, None] * Kc + np.sin(ph)[..., None, None] * Ks) / m
-    G = np.zeros((len(ts), 2, 10))  # the inputs: held currents, forcing phasors
-    G[:, :, 4:6] = -ki / m * np.eye(2)
-    G[:, :, 6:10] = np.stack([Fe @ _rotation(omega, t) for t in ts])
+    G = np.zeros((len(ts), 2, nw))  # the inputs: held currents, forcing phasors
+    G[:, :, npl:npl + 2] = -ki / m * np.eye(2)
+    G[:, :, npl + 2:] = np.stack([Fe @ _rotation(omega, t) for t in ts])
     cm = c / m
 
     def f(Y, j):
         d = np.empty_like(Y)
         d[:, 0:2] = Y[:, 2:4]
         d[:, 2:4] = G[j] - Kt[j] @ Y[:, 0:2] - cm * Y[:, 2:4]
+        if npl > 4:
+            d[:, 4:] = 0.0
+            d += Ac @ Y
         return d
 
     for j in range(n_sub):
@@ -190,17 +209,18 @@ def _period_maps(p: TwinParams, omega: float, phases: np.ndarray) -> np.ndarray:
         k3 = f(Y + 0.5 * h * k2, 2 * j + 1)
         k4 = f(Y + h * k3, 2 * j + 2)
         Y += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    out = np.zeros((N, 10, 10))
-    out[:, :4] = Y
-    out[:, 4:6, 4:6] = np.eye(2)
-    out[:, 6:10, 6:10] = _rotation(omega, T)
+    out = np.zeros((N, nw, nw))
+    out[:, :npl] = Y
+    out[:, npl:npl + 2, npl:npl + 2] = np.eye(2)
+    out[:, npl + 2:, npl + 2:] = _rotation(omega, T)
     return out
 
 
 @dataclass
 class Loop:
     """The sampled closed loop over its common period: maps (N, n, n) on
-    (plant 4, delay line 2D, filter 4 or 0, forcing phasors 4); ``nc`` = n − 4."""
+    (plant ``n_plant``, delay line 2D, filter 4 or 0, forcing phasors 4); ``nc`` = n − 4.  The plant is
+    (x, y, vx, vy), then an absorber's states."""
 
     maps: np.ndarray
     nc: int
@@ -209,6 +229,7 @@ class Loop:
     omega: float
     phases: np.ndarray
     dt: float
+    n_plant: int = 4
 
 
 def closed_loop(p: TwinParams, filter_cutoff_hz: float | None = None, phase0: float = 0.0) -> Loop:
@@ -216,10 +237,11 @@ def closed_loop(p: TwinParams, filter_cutoff_hz: float | None = None, phase0: fl
     M, N, w = commensurate(p.rotor.spin_speed_rad_s, T)
     phases = phase0 + w * T * np.arange(N) if M else phase0 + np.arange(N_FROZEN_PHASES) * math.pi / N_FROZEN_PHASES
     Phi = _period_maps(p, w, phases)
+    npl = Phi.shape[1] - 6
     kp, kd = effective_gains(p)
     D = p.controller.delay_periods
     filt = filter_cutoff_hz is not None and p.controller.mode == "pd"
-    idl, iqf = 4, 4 + 2 * D  # the plant is at 0:4
+    idl, iqf = npl, npl + 2 * D  # the plant is at 0:npl
     ie = iqf + (4 if filt else 0)
     n = ie + 4
     R = np.zeros((2, n))  # the command i_k computed from the state at sample k
@@ -243,11 +265,11 @@ def closed_loop(p: TwinParams, filter_cutoff_hz: float | None = None, phase0: fl
     if D:
         L[idl + 2 * D - 2:idl + 2 * D] = R
     F = np.broadcast_to(L, (len(phases), n, n)).copy()
-    F[:, 0:4, 0:4] = Phi[:, 0:4, 0:4]
-    F[:, 0:4] += Phi[:, 0:4, 4:6] @ U
-    F[:, 0:4, ie:] += Phi[:, 0:4, 6:10]
-    F[:, ie:, ie:] = Phi[:, 6:10, 6:10]
-    return Loop(F, ie, M, N, w, phases, T)
+    F[:, 0:npl, 0:npl] = Phi[:, 0:npl, 0:npl]
+    F[:, 0:npl] += Phi[:, 0:npl, npl:npl + 2] @ U
+    F[:, 0:npl, ie:] += Phi[:, 0:npl, npl + 2:]
+    F[:, ie:, ie:] = Phi[:, npl + 2:, npl + 2:]
+    return Loop(F, ie, M, N, w, phases, T, npl)
 
 
 def _spectral_radius(loop: Loop) -> float:
@@ -263,6 +285,25 @@ def _spectral_radius(loop: Loop) -> float:
     if not np.isfinite(Mono).all():
         return math.inf
     return float(np.abs(np.linalg.eigvals(Mono)).max() * math.exp(min(log_scale, 700.0)))
+
+
+def rotor_radius(loop: Loop) -> float:
+    """The spectral radius over the modes that move the rotor: a NES's relaxation (an eigenvector whose sink
+    velocity ẋ_a, ẏ_a outweighs the disk's ẋ, ẏ: the sink sliding on a disk nearly at rest) left out.  The
+    monodromy's, or with a frozen phase the largest of each phase's."""
+    nc, npl = loop.nc, loop.n_plant
+    maps = loop.maps[:, :nc, :nc]
+    if loop.M:  # the monodromy F_{N−1} ⋯ F_0 (the loop is stable here: no rescaling needed)
+        Mono = np.eye(nc)
+        for F in maps:
+            Mono = F @ Mono
+        maps = [Mono]
+    best = 0.0
+    for F in maps:
+        lam, W = np.linalg.eig(F)
+        rotor = np.linalg.norm(W[2:4], axis=0) >= np.linalg.norm(W[npl - 2:npl], axis=0)
+        best = max(best, float(np.abs(lam[rotor]).max(initial=0.0)))
+    return best
 
 
 def orbit(loop: Loop) -> np.ndarray:
@@ -327,7 +368,11 @@ def check(p: TwinParams, filter_cutoff_hz: float | None = None, phase0: float = 
     fig["orbit_rho"] = r_orbit
     if r_orbit >= limit:
         reasons.append(f"predicted steady orbit r/c0 = {r_orbit:.3g} >= {limit:.3g} ({why})")
-    decay = -math.log(fig["radius_per_period"]) / p.control_period_s if fig["radius_per_period"] > 0 else math.inf
+    per_period = fig["radius_per_period"]
+    if p.absorber.kind == "nes":  # the sink's relaxation moves no rotor (rotor_radius)
+        r = rotor_radius(loop)
+        per_period = fig["rotor_radius_per_period"] = r ** (1.0 / periods) if r > 0 else 0.0
+    decay = -math.log(per_period) / p.control_period_s if per_period > 0 else math.inf
     fig["decay_per_s"] = decay
     if decay < MIN_DECAY_PER_S:
         reasons.append(f"the slowest closed-loop mode decays at {decay:.3g} /s < {MIN_DECAY_PER_S:g} /s "

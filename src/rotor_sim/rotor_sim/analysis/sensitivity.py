@@ -16,7 +16,9 @@ the linearised loop:
 * controller: the command c_k = k_p q_k + k_d v_k from sample k, with v_k the measured (state)
   velocity, what the controller reads by default (velocity_source: measured), or the filtered
   derivative of eq. (21) with ``derivative_cutoff_hz``; a delay line of D = ``delay_periods``;
-* injection: the held current u_k = c_{k−D} + e_k b_a on axis a.
+* injection: the held current u_k = c_{k−D} + e_k b_a on axis a;
+* an absorber (MODEL.md §5.3): its states join the plant's (:func:`plant_matrices`), the rotor rests
+  on the shaft loaded with m + m_a, the absorber at rest on it.
 
 With w the loop state (plant, delay line, filter): w_{k+1} = F w_k + G e_k, u_k = H w_k + e_k b_a, so
 the 2×2 sensitivity matrix is I + H (zI − F)^{-1} G and the sensitivity of axis a is its (a, a)
@@ -34,10 +36,13 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq, minimize_scalar
 
-from rotor_sim.model.groups import effective_bias, effective_gains, pole_constant, sag_of
+from rotor_sim.analysis.linear import absorber_coupling, absorber_states
+from rotor_sim.model.groups import effective_bias, effective_gains, pole_constant
 from rotor_sim.model.params import TwinParams
+from rotor_sim.physics.absorber_force import loaded_sag
+from rotor_sim.physics.absorber_integrator import loaded_plant
 from rotor_sim.physics.amb_force import amb_force
-from rotor_sim.physics.plant import P_DU, P_KU, pack_plant, shaft_force
+from rotor_sim.physics.plant import P_DU, P_KU, shaft_force
 from rotor_sim.physics.ump_force import ump_force, ump_stiffness
 
 #: ISO 14839-3 zone limits of the peak sensitivity (linear): A/B, B/C, C/D (9.5, 12, 14 dB)
@@ -80,7 +85,7 @@ def _spring_jacobian(p: TwinParams, q, phase) -> np.ndarray:
     r = p.rotor
     k, kn, dk, dkn = (r.stiffness_n_per_m, r.cubic_stiffness_n_per_m3, r.stiffness_asymmetry_n_per_m,
                       r.cubic_stiffness_asymmetry_n_per_m3)
-    x, Y = q[0], q[1] + sag_of(p)
+    x, Y = q[0], q[1] + loaded_sag(p)  # the sag of m + m_a with an absorber (MODEL.md §5.3)
     r2, c2, s2 = x * x + Y * Y, math.cos(2 * phase), math.sin(2 * phase)
     lin, s = k + kn * r2, dk + dkn * r2
     ax, ay = x * c2 + Y * s2, x * s2 - Y * c2  # the asymmetric brackets of eq. (1)
@@ -119,8 +124,9 @@ def _bearing_force(p: TwinParams, q, i):
 
 
 def standstill_equilibrium(p: TwinParams, phase_rad: float = 0.0) -> Equilibrium:
-    """The rotor at rest with the shaft at angle ``phase_rad``: Newton on the kernel's forces."""
-    P = pack_plant(p)
+    """The rotor at rest with the shaft at angle ``phase_rad``: Newton on the kernel's forces (with an
+    absorber those of the plant carrying its weight; the absorber rests on the disk, d = 0)."""
+    P = loaded_plant(p)
     kp, _ = effective_gains(p)
     q = np.zeros(2)
 
@@ -163,15 +169,17 @@ class SampledLoop:
 
 
 def plant_matrices(p: TwinParams, eq: Equilibrium) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous (A, B) at the equilibrium: state (x, y, ẋ, ẏ), input the control currents (A)."""
+    """Continuous (A, B) at the equilibrium: state (x, y, ẋ, ẏ), then an absorber's (x_a, y_a, ẋ_a, ẏ_a) (tmd)
+    or (ẋ_a, ẏ_a) (nes: a mass on its damper, no linear spring at d = 0); input the control currents (A)."""
     m, c = p.rotor.mass_kg, p.rotor.damping_ns_per_m
-    A = np.zeros((4, 4))
+    n = 4 + 2 * absorber_states(p)
+    A = np.zeros((n, n))
     A[0:2, 2:4] = np.eye(2)
     A[2:4, 0:2] = -(eq.shaft_stiffness_n_per_m + np.diag(eq.k_s_n_per_m)) / m
     A[2:4, 2:4] = -c / m * np.eye(2)
-    B = np.zeros((4, 2))
+    B = np.zeros((n, 2))
     B[2:4] = -np.diag(eq.k_i_n_per_a) / m
-    return A, B
+    return (A + absorber_coupling(p) if n > 4 else A), B
 
 
 def zoh(A: np.ndarray, B: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -188,9 +196,10 @@ def sampled_loop(p: TwinParams, phase_rad: float = 0.0, derivative_cutoff_hz: fl
     T = p.control_period_s
     D = p.controller.delay_periods if delay is None else int(delay)
     Ad, Bd = zoh(*plant_matrices(p, eq), T)
+    npl = Ad.shape[0]  # the plant's states: 4, or 4 + an absorber's
     kp, kd = effective_gains(p)
     filt = derivative_cutoff_hz is not None
-    idl = 4
+    idl = npl
     ifl = idl + 2 * D
     n = ifl + (4 if filt else 0)
     I2 = np.eye(2)
@@ -213,10 +222,10 @@ def sampled_loop(p: TwinParams, phase_rad: float = 0.0, derivative_cutoff_hz: fl
     if D:
         L[ifl - 2:ifl] = R
     F = L.copy()
-    F[0:4, 0:4] += Ad
-    F[0:4] += Bd @ H
+    F[0:npl, 0:npl] += Ad
+    F[0:npl] += Bd @ H
     G = np.zeros((n, 2))
-    G[0:4] = Bd
+    G[0:npl] = Bd
     C = np.eye(2, n)
     return SampledLoop(F, G, H, C, T, D, eq, derivative_cutoff_hz, Ad, Bd)
 

@@ -127,7 +127,7 @@ class AbsorberParams:
     """A passive absorber riding on the disk (MODEL.md §5.3): tuned mass damper or nonlinear energy sink.
 
     ``tmd``: linear spring k_a; ``nes``: purely cubic spring k_a3; ``none`` (the default) leaves the plant
-    exactly as without it.  Only the offline loop of ``rotor_controller.offline.absorber_loop`` carries it."""
+    exactly as without it.  Which paths carry it: MODEL.md §5.3."""
 
     kind: str = _f("none", "", "none: no absorber; tmd: tuned mass damper (linear spring); nes: nonlinear "
                    "energy sink (purely cubic spring)", choices=("none", "tmd", "nes"))

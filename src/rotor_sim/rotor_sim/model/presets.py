@@ -23,6 +23,14 @@ RUB_RIG: dict[str, float] = {"delta": -0.1, "mu": 0.1, "lambda1": 0.15, "f": 0.1
 #: a weakly tuned PD on the rub rig: p = 1 cancels the bearing's negative stiffness, d is small
 WEAK_PD: dict[str, float] = {"p": 1.0, "d": 0.08}
 
+#: a TMD of mass ratio m_a/m = 0.05 on the rub rig with Den Hartog's tuning to the rotor's mode (coils off, the
+#: shaft at the sag of m + m_a: k = 588.6 kN/m, omega_p = 443.0 rad/s; physics.absorber_force.den_hartog, to 3 digits)
+TMD_ON_RUB_RIG: dict[str, Any] = {"kind": "tmd", "mass_kg": 0.15, "stiffness_n_per_m": 2.67e4, "damping_ns_per_m": 16.1}
+#: an NES of the same mass and damper whose cubic spring resonates with the rotor's mode, (3/4) k_a3 a^2 = m_a wp^2,
+#: at a relative amplitude a = c0/2 = 0.25 mm
+NES_ON_RUB_RIG: dict[str, Any] = {"kind": "nes", "mass_kg": 0.15, "stiffness_n_per_m": 0.0, "damping_ns_per_m": 16.1,
+                                  "cubic_stiffness_n_per_m3": 6.3e11}
+
 #: name -> (description, SI changes, group changes)
 PRESETS: dict[str, tuple[str, dict[str, Any], dict[str, float]]] = {
     "default": ("the laboratory rig, PD control, 3,900 rpm", {}, {}),
@@ -61,6 +69,16 @@ PRESETS: dict[str, tuple[str, dict[str, Any], dict[str, float]]] = {
                      "response up to 7 A, overcomes the bearing (the sampled loop is unstable, spectral radius "
                      "1.003) and the rotor rubs the stator",
                      {"motor": {"field_current_a": 7.5}}, {**RUB_RIG, "p": 0.5, "d": 1.0, "Omega": 1.0}),
+    # -- passive absorbers on the disk (MODEL.md §5.3): off_chaos with a TMD or an NES of mass ratio 0.05
+    "off_chaos_tmd": ("off_chaos with a tuned mass damper on the disk (m_a = 0.15 kg, Den Hartog's tuning to the "
+                      "rotor's mode, omega_a = 421.9 rad/s: k_a = 26.7 kN/m, c_a = 16.1 N s/m): the chaotic rub "
+                      "becomes a periodic-1 orbit off the stator (r/c0 0.75)",
+                      {"controller": {"mode": "off"}, "absorber": TMD_ON_RUB_RIG}, {**RUB_RIG, "Omega": 0.949}),
+    "off_chaos_nes": ("off_chaos with a nonlinear energy sink on the disk (m_a = 0.15 kg, c_a = 16.1 N s/m, cubic "
+                      "k_a3 = 6.3e11 N/m^3: resonant with the rotor's mode at a relative amplitude of c0/2): "
+                      "the chaotic rub becomes a torus (quasi-periodic, lambda ~ 0) that still rubs, 51 % of the "
+                      "time in contact (peak r/c0 1.014)",
+                      {"controller": {"mode": "off"}, "absorber": NES_ON_RUB_RIG}, {**RUB_RIG, "Omega": 0.949}),
 }
 
 

@@ -64,7 +64,7 @@ class SampleCdr:
         from rclpy.serialization import serialize_message
 
         marked = state_msgs(Time(sec=0x7A5A5A5A, nanosec=0x3B5A5A5A), *self._SENTINELS)
-        self._buf = {t: bytearray(serialize_message(m)) for t, m in marked.items()}
+        self._buf = {t: self._exact(serialize_message(m), m) for t, m in marked.items()}
         self._stamp = {t: self._find(b, struct.pack("<iI", 0x7A5A5A5A, 0x3B5A5A5A)) for t, b in self._buf.items()}
         # where each of x, y, vx, vy, phase, omega, fx, fy sits: (topic, byte offset)
         where = (DISPLACEMENT, DISPLACEMENT, VELOCITY, VELOCITY, SHAFT, SHAFT, CONTACT, CONTACT)
@@ -72,6 +72,23 @@ class SampleCdr:
         if any(b[1] != 1 for b in self._buf.values()):  # the offsets above are little-endian CDR
             raise RuntimeError("SampleCdr: expected CDR_LE serialization")
         self.fill(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    @staticmethod
+    def _exact(data: bytes, msg) -> bytearray:
+        """``data`` without the trailing alignment bytes ``serialize_message`` may leave after the last
+        field (a JointState's empty ``effort``): a strict reader (rosbags) refuses a size that is not the
+        message's, and DDS sends the published bytes as they are."""
+        from rclpy.serialization import deserialize_message
+
+        n = len(data)
+        while n > 0:
+            try:
+                if deserialize_message(data[: n - 1], type(msg)) != msg:
+                    break
+            except Exception:  # too short: the message needs byte n - 1
+                break
+            n -= 1
+        return bytearray(data[:n])
 
     @staticmethod
     def _find(buf: bytearray, pattern: bytes) -> int:
@@ -89,6 +106,14 @@ class SampleCdr:
         for (t, at), v in zip(self._values, (x, y, vx, vy, phase, omega, fx, fy)):
             struct.pack_into("<d", self._buf[t], at, v)
         return {t: bytes(b) for t, b in self._buf.items()}
+
+
+def absorber_msg(stamp, dx: float, dy: float) -> Vector3Stamped:
+    """The absorber's displacement relative to the disc, x_a − x and y_a − y (m), in the stator frame's axes."""
+    v = Vector3Stamped()
+    v.header.stamp, v.header.frame_id = stamp, STATE_FRAME
+    v.vector.x, v.vector.y = float(dx), float(dy)
+    return v
 
 
 def currents_msg(stamp, currents) -> JointState:

@@ -31,6 +31,7 @@ DISPLACEMENT = "/rotor/displacement"
 VELOCITY = "/rotor/velocity"
 SHAFT = "/rotor/shaft"
 CONTACT = "/rotor/contact"
+ABSORBER = "/rotor/absorber"  # a passive absorber on the disc (MODEL.md §5.3): only when there is one
 COIL_CURRENTS = "/amb/coil_currents"
 INJECTION = "/amb/injection"  # commissioning: the test current and the control current after it
 COIL_CURRENTS_RAW = "/amb/coil_currents_raw"  # the fault relay's input (tests only)
@@ -48,6 +49,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic(VELOCITY, "geometry_msgs/msg/Vector3Stamped", (_SIM,), (_CTRL, _MON), True),
     Topic(SHAFT, "sensor_msgs/msg/JointState", (_SIM,), (_MON,), True),
     Topic(CONTACT, "geometry_msgs/msg/WrenchStamped", (_SIM,), (_MON,), True),
+    # stamped k·T each sample, but only when the rig has an absorber (absorber.kind not none)
+    Topic(ABSORBER, "geometry_msgs/msg/Vector3Stamped", (_SIM,), (_MON,), False),
     Topic(COIL_CURRENTS, "sensor_msgs/msg/JointState", (_CTRL,), (_SIM, _MON), True, "output_qos_depth"),
     # stamped k·T for the period it was held over, but only while the simulator injects (not every run)
     Topic(INJECTION, "sensor_msgs/msg/JointState", (_SIM,), (_MON,), False),
