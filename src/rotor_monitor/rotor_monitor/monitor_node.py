@@ -151,8 +151,7 @@ class MonitorNode(TwinNode):
         self.outputs.create_subscription(PointStamped, DISPLACEMENT, self.on_displacement, qos)
         self.outputs.create_subscription(Vector3Stamped, VELOCITY, self.on_velocity, qos)
         if self.opt["classify"]:
-            self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
-                                       self.params.numerics.poincare_phase_rad)
+            self.live = LiveClassifier.for_rig(self.params, self.opt["window_rev"], self.opt["hop_rev"])
             self.joiner, self.history = StampJoin(("displacement", "velocity", "shaft"), JOIN_MAX), ClassHistory()
             self.pub_motion = self.create_publisher(DiagnosticArray, MOTION, qos)
             self.pub_poincare = self.create_publisher(PointStamped, POINCARE, qos)
@@ -256,8 +255,7 @@ class MonitorNode(TwinNode):
         self.first_values.clear()
         self.growth.reset()
         if self.opt["classify"]:
-            self.live = LiveClassifier(self.params.amb.air_gap_m, self.opt["window_rev"], self.opt["hop_rev"],
-                                       self.params.numerics.poincare_phase_rad)
+            self.live = LiveClassifier.for_rig(self.params, self.opt["window_rev"], self.opt["hop_rev"])
             self.joiner.clear()
         return "classifier window restarted"
 

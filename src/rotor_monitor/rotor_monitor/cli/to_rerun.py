@@ -83,7 +83,7 @@ class MonitorReplay:
         self.stream = stream
         self.c0 = params.amb.air_gap_m
         self.period_ns = int(round(1e9 / params.controller.rate_hz))
-        self.window = (window_rev, hop_rev, params.numerics.poincare_phase_rad)
+        self.params, self.window = params, (window_rev, hop_rev)
         self.classify = classify
         self.join_max = join_max
         self.stamps = SampleSequence(self.period_ns)
@@ -92,7 +92,7 @@ class MonitorReplay:
 
     def restart(self) -> None:
         """A new simulator run: a fresh window and no half-joined samples (``restart_windows``)."""
-        self.live = LiveClassifier(self.c0, *self.window)
+        self.live = LiveClassifier.for_rig(self.params, *self.window)
         self.joiner = StampJoin(("displacement", "velocity", "shaft"), self.join_max)
 
     def _ok(self, ns: int | None, values) -> bool:

@@ -25,10 +25,11 @@ from rotor_monitor.motion.window_vote import WindowVote, class_name
 
 class LiveClassifier:
     def __init__(self, air_gap_m: float, window_rev: float = WINDOW_REV, hop_rev: float = HOP_REV,
-                 phase0: float = 0.0, max_samples: int = 2_000_000):
+                 phase0: float = 0.0, max_samples: int = 2_000_000, stator_m: complex = 0j):
         if not (window_rev > 0 and hop_rev > 0):
             raise ValueError(f"window_rev, hop_rev: expected > 0 revolutions, got {window_rev}, {hop_rev}")
         self.air_gap_m = air_gap_m
+        self.stator_m = complex(stator_m)  # the stator centre (MODEL.md §5.2), for the rub share
         self.window_rev = float(window_rev)
         self.hop_rev = float(hop_rev)
         self.phase0 = phase0
@@ -37,6 +38,12 @@ class LiveClassifier:
         self._last_point_t = -math.inf
         self.last: WindowResult | None = None
         self.refused: dict[str, int] = {}
+
+    @classmethod
+    def for_rig(cls, params, window_rev: float = WINDOW_REV, hop_rev: float = HOP_REV) -> LiveClassifier:
+        """The classifier of a rig (``TwinParams``): its air gap, section phase and stator centre."""
+        return cls(params.amb.air_gap_m, window_rev, hop_rev, params.numerics.poincare_phase_rad,
+                   stator_m=complex(params.stator.offset_x_m, params.stator.offset_y_m))
 
     def _refuse(self, reason: str) -> None:
         self.refused[reason] = self.refused.get(reason, 0) + 1
@@ -67,7 +74,7 @@ class LiveClassifier:
         a = np.array(self.buf)
         try:
             s = make_series(a[:, 0], a[:, 1], a[:, 2], vx=a[:, 3], vy=a[:, 4], phase=a[:, 5],
-                            air_gap_m=self.air_gap_m)
+                            air_gap_m=self.air_gap_m, stator_m=self.stator_m)
             slopes = poincare.node_slopes(s)
             section = poincare.stroboscopic(s, self.phase0, slopes)
             res = classify_window(s, self.phase0, section, slopes)

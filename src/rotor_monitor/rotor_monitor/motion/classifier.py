@@ -138,6 +138,11 @@ def _rho(series: MotionSeries) -> np.ndarray | None:
     return None if series.air_gap_m is None else np.abs(series.z) / series.air_gap_m
 
 
+def _rub_share(series: MotionSeries) -> float | None:
+    """The share of the samples in contact with the stator, |z − ξ| > c0 (None without an air gap)."""
+    return None if series.air_gap_m is None else float(np.mean(np.abs(series.z - series.stator_m) > series.air_gap_m))
+
+
 def _orbit_period_in_dominant(points_t: np.ndarray, m: int, f_dom: float) -> int:
     """Crossing section with period m: the orbit period in periods of the dominant line."""
     if len(points_t) <= m or f_dom == 0:
@@ -187,7 +192,7 @@ def classify_window(series: MotionSeries, phase0: float = 0.0, section: Section 
     rev_hz = f_sync if f_sync else abs(spec.dominant_hz)
     n_rev = (t1 - t0) * rev_hz if rev_hz else float(len(P))
     rho = _rho(series)
-    rub = None if rho is None else float(np.mean(rho > 1.0))
+    rub = _rub_share(series)
     rho_max = None if rho is None else float(rho.max())
     env = envelope(series)
     tau = kendall_tau(env)
@@ -283,8 +288,7 @@ def classify_series(series: MotionSeries, window_rev: float = WINDOW_REV, hop_re
     bounds = _window_bounds(series, section, float(window_rev), float(hop_rev))
     windows = [classify_window(series.slice(i0, i1), phase0, section, slopes[i0:i1],
                                None if den is series else den.slice(i0, i1), gain) for i0, i1 in bounds]
-    rho = _rho(series)
-    rub = None if rho is None else float(np.mean(rho > 1.0))
+    rub = _rub_share(series)
     common = dict(forced=series.forced, window_rev=float(window_rev), hop_rev=float(hop_rev), rub_fraction=rub,
                   windows=windows)
     last = windows[-1]

@@ -26,10 +26,12 @@ class MotionSeries:
     Attributes
     ----------
     t : (n,) s, strictly increasing
-    x, y : (n,) m, rotor centre from the stator centre
+    x, y : (n,) m, rotor centre from the bearing centre (the probes' zero)
     vx, vy : (n,) m/s or None (then sections interpolate positions only)
     phase : (n,) rad, unwrapped and strictly increasing, or None (no known forcing period)
     air_gap_m : clearance c0 for ρ = r/c0, or None (no rub measure)
+    stator_m : the stator centre ξ_x + i ξ_y from the bearing centre (m; MODEL.md §5.2): the rotor rubs
+        where |x + i y − ξ| > c0 (0 for a centred stator)
     """
 
     t: np.ndarray
@@ -39,6 +41,7 @@ class MotionSeries:
     vy: np.ndarray | None = None
     phase: np.ndarray | None = None
     air_gap_m: float | None = None
+    stator_m: complex = 0j
 
     @property
     def z(self) -> np.ndarray:
@@ -62,7 +65,7 @@ class MotionSeries:
         def cut(a):
             return None if a is None else a[i0:i1]
         return MotionSeries(self.t[i0:i1], self.x[i0:i1], self.y[i0:i1], cut(self.vx), cut(self.vy),
-                            cut(self.phase), self.air_gap_m)
+                            cut(self.phase), self.air_gap_m, self.stator_m)
 
 
 def _vector(name: str, a, n: int | None) -> np.ndarray:
@@ -93,7 +96,7 @@ def phase_from_omega(t: np.ndarray, omega) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(inc)))
 
 
-def make_series(t, x, y, vx=None, vy=None, phase=None, omega=None, air_gap_m=None) -> MotionSeries:
+def make_series(t, x, y, vx=None, vy=None, phase=None, omega=None, air_gap_m=None, stator_m=0j) -> MotionSeries:
     """Validate arrays into a :class:`MotionSeries`.
 
     Parameters
@@ -103,6 +106,7 @@ def make_series(t, x, y, vx=None, vy=None, phase=None, omega=None, air_gap_m=Non
     phase : (n,) rad, optional; unwrapped here if it was wrapped to one turn
     omega : scalar or (n,) rad/s, optional; used only when ``phase`` is absent
     air_gap_m : float, optional
+    stator_m : complex, the stator centre ξ_x + i ξ_y (m), optional (0: centred)
 
     Raises
     ------
@@ -143,4 +147,7 @@ def make_series(t, x, y, vx=None, vy=None, phase=None, omega=None, air_gap_m=Non
         air_gap_m = float(air_gap_m)
         if not (np.isfinite(air_gap_m) and air_gap_m > 0):
             raise SeriesError(f"air_gap_m: expected a positive length in m, got {air_gap_m!r}")
-    return MotionSeries(t, x, y, vx, vy, phase, air_gap_m)
+    stator_m = complex(stator_m)
+    if not (np.isfinite(stator_m.real) and np.isfinite(stator_m.imag)):
+        raise SeriesError(f"stator_m: expected a finite stator centre in m, got {stator_m!r}")
+    return MotionSeries(t, x, y, vx, vy, phase, air_gap_m, stator_m)

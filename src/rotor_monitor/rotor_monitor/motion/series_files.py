@@ -126,6 +126,7 @@ def load_series(path, air_gap_m: float | None = None) -> MotionSeries:
         from rotor_monitor.record.bag_reader import read_bag
         data = read_bag(path)
     gap = data.pop("air_gap_m", None)
+    stator = complex(data.pop("stator_m", 0j))  # a bag's rig: its stator centre
     if air_gap_m is not None:
         gap = air_gap_m
     elif gap is not None:
@@ -135,6 +136,6 @@ def load_series(path, air_gap_m: float | None = None) -> MotionSeries:
         omega = float(np.asarray(omega).reshape(-1)[0])
     try:
         return make_series(data["t"], data["x"], data["y"], data.get("vx"), data.get("vy"),
-                           data.get("phase"), omega, gap)
+                           data.get("phase"), omega, gap, stator_m=stator)
     except SeriesError as exc:
         raise SeriesError(f"{path}: {exc}") from None

@@ -183,6 +183,7 @@ def read_bag(path) -> dict[str, np.ndarray]:
     data = {"t": (t_ns - t_ns[0]) * 1e-9, "x": disp[:, 1], "y": disp[:, 2]}
     if params is not None:
         data["air_gap_m"] = params.amb.air_gap_m
+        data["stator_m"] = complex(params.stator.offset_x_m, params.stator.offset_y_m)
     if np.any(np.diff(t_ns) <= 0):
         return data  # make_series reports the non-monotonic time with its sample index
     shaft = _match(t_ns, out["shaft"], SHAFT, path, unwrap=True)
