@@ -156,7 +156,7 @@ class SimNode(TwinNode):
             msg = f"watchdog: no coil currents for {self.since_current} periods, failsafe {self.opt['failsafe']}"
         values = {"sim_time_s": e.k * self.params.control_period_s, "rho": e.rho, "rho_max": e.rho_max,
                   "failsafe": self.failsafe_on, "failsafe_engaged": self.failsafe_engaged,
-                  "late_answers": self.ticks.late_answers, **self.stats.summary()}
+                  "late_answers": self.ticks.late_answers, **self.stats.summary(recent=True)}
         self.write_progress()
         self.pub_diag.publish(diagnostic(stamp_from_ns(e.k * self.period_ns), "rotor_sim: simulator", "rotor_sim",
                                          level, msg, values))

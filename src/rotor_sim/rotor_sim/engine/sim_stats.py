@@ -8,6 +8,10 @@ import numpy as np
 
 RING = 4096  # samples whose send time is remembered for the round-trip latency
 KEEP = 100_000  # latencies and tick lateness kept for the percentiles (the newest; memory stays bounded)
+#: the newest latencies and lateness the once-a-second /diagnostics summarise: percentiles of all KEEP values
+#: took 11 ms (100,000 values, measured), a stall of eleven periods in the loop's own thread every
+#: second; 1,000 take 0.3 ms
+RECENT = 1000
 
 
 class SimStats:
@@ -27,6 +31,8 @@ class SimStats:
         self._published = np.full(RING, np.nan)  # last publication (first or resend) of each sample
         self.latencies: deque[float] = deque(maxlen=KEEP)
         self.lateness: deque[float] = deque(maxlen=KEEP)
+        self.recent_latencies: deque[float] = deque(maxlen=RECENT)
+        self.recent_lateness: deque[float] = deque(maxlen=RECENT)
         self.ticks_run = 0
         self.missed = 0
         self.skipped = 0
@@ -57,6 +63,7 @@ class SimStats:
         i = k % RING
         if self._sent_k[i] == k and np.isfinite(self._sent[i]):
             self.latencies.append(now - self._sent[i])
+            self.recent_latencies.append(self.latencies[-1])
             self._sent[i] = np.nan  # count each sample's first answer only
         self.answers += 1
         if self._first_answer is None:
@@ -75,6 +82,7 @@ class SimStats:
         if backlog > 1:
             self.missed += 1
         self.lateness.append(late_s)
+        self.recent_lateness.append(late_s)
         self.ticks_run += 1
         self._t_last = now
 
@@ -83,8 +91,10 @@ class SimStats:
         self.missed += dropped
         self.skipped += dropped
 
-    def summary(self, with_samples: bool = False) -> dict:
-        lat = np.array(self.latencies)
+    def summary(self, with_samples: bool = False, recent: bool = False) -> dict:
+        """The counts, and the round-trip and lateness percentiles of the whole run (the newest ``KEEP``), or
+        with ``recent`` of the newest ``RECENT`` only (what /diagnostics reports once a second)."""
+        lat = np.array(self.recent_latencies if recent else self.latencies)
         p50, p99, top = (np.percentile(lat, 50), np.percentile(lat, 99), lat.max()) if lat.size else (np.nan,) * 3
         out = {
             "answers": self.answers,
@@ -99,7 +109,8 @@ class SimStats:
         }
         if self.ticks_run > 1:
             out["ticks_run"] = self.ticks_run
-            out["tick_lateness_p99_s"] = float(np.percentile(np.array(self.lateness), 99))
+            out["tick_lateness_p99_s"] = float(np.percentile(np.array(self.recent_lateness if recent else
+                                                                      self.lateness), 99))
             out["wall_s"] = self._t_last - self._t0
         if self._first_answer is not None:
             out["loop_wall_s"] = self._last_answer - self._first_answer
