@@ -197,3 +197,20 @@ def test_nes_targeted_energy_transfer():
     assert lin_sink + lin_disk == pytest.approx(0.5 * k, rel=1e-9)
     assert shares[1e-5] == pytest.approx(linear_share, rel=0.05)
     assert shares[1e-4] > 5.0 * shares[1e-5]
+
+
+def test_the_unbalance_response_at_the_disk_s_mode_falls_with_a_tuned_tmd():
+    """``linear.unbalance_response`` carries the absorber: at the rotor's natural frequency the bare disk
+    (ζ ≈ 0.05) whirls at 1/(2ζ) ≈ 10 static deflections (m e Ω²/k = e); a Den Hartog TMD of mass ratio
+    0.05 bounds the response everywhere by √(1 + 2/μ_a) ≈ 6.4 of them (its flattened peak, at the two
+    fixed points either side), so the ratio must be below 0.64 (measured 0.36); an absorber left out
+    would give 1."""
+    from rotor_sim.analysis.linear import frequencies, unbalance_response
+    from rotor_sim.model.presets import preset
+
+    bare, tmd = preset("off_chaos"), preset("off_chaos_tmd")
+    w_p = frequencies(bare)["closed_loop_x_rad_s"]  # coils off: the shaft's mode at the sag
+    a_bare, _ = unbalance_response(bare, w_p)
+    a_tmd, _ = unbalance_response(tmd, w_p)
+    mu = tmd.absorber.mass_kg / tmd.rotor.mass_kg
+    assert a_tmd / a_bare < math.sqrt(1 + 2 / mu) / (a_bare / bare.rotor.eccentricity_m), (a_tmd, a_bare)

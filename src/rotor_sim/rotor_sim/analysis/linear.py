@@ -265,8 +265,15 @@ def absorber_modes(p: TwinParams) -> dict[str, float]:
 
 def unbalance_response(p: TwinParams, omega: float) -> tuple[float, float]:
     """Steady forced whirl of the linear loop (no asymmetry, sag or rub): amplitude (m) and
-    phase lag (rad) of x behind the unbalance force m e Ω² cos Ωt."""
+    phase lag (rad) of x behind the unbalance force m e Ω² cos Ωt.  With a passive absorber, the disk's
+    receptance of the 4-DOF model (:func:`rotor_sim.analysis.absorber_linear.frf`, the shaft linearised
+    at the sag of the disk and the absorber)."""
     m, e = p.rotor.mass_kg, p.rotor.eccentricity_m
+    if p.absorber.kind != "none":
+        from rotor_sim.analysis.absorber_linear import frf  # it builds on this module
+
+        h = complex(frf(p, omega, 0))
+        return abs(h) * m * e * omega**2, -math.atan2(h.imag, h.real)
     lb = linear_bearing(p)
     k_tot = p.rotor.stiffness_n_per_m - ump_stiffness(p) + lb.k_bearing_n_per_m
     c_tot = p.rotor.damping_ns_per_m + lb.c_bearing_ns_per_m
