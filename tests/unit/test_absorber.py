@@ -18,11 +18,12 @@ import math
 import numpy as np
 import pytest
 from rotor_controller.law.pd_law import law_vector
-from rotor_controller.offline.absorber_loop import absorber_plant, dissipation, harmonic_amplitude, simulate_absorber
+from rotor_controller.offline.absorber_loop import dissipation, harmonic_amplitude, simulate_absorber
 from rotor_controller.offline.closed_loop import rk4_pd
 from rotor_sim.analysis import absorber_linear as al
 from rotor_sim.model.params import ParameterError, TwinParams
 from rotor_sim.physics.absorber_force import absorber_force, den_hartog, den_hartog_fixed_points, den_hartog_peak
+from rotor_sim.physics.absorber_integrator import loaded_plant
 from rotor_sim.physics.plant import P_YS, pack_plant
 
 #: a rotor without the terms a linear model leaves out (cubic shaft, asymmetry, unbalance)
@@ -37,11 +38,13 @@ def undamped_primary() -> TwinParams:
                                 controller=dict(mode="off"))
 
 
-def steady_run(p, omega, force=(0.01, 0.0)):
-    """Simulate from rest until the slowest mode has decayed by e^-14, plus 20 forcing periods."""
+def steady_run(p, omega, force_n=0.01):
+    """Simulate from rest until the slowest mode has decayed by e^-14, plus 20 forcing periods, forced through
+    the unbalance at the spin speed ω: F = m e ω² = ``force_n``, (F cos ωt, F sin ωt) on the disk (the x and
+    y axes of these linear rotors are uncoupled, so x sees F cos ωt and y F sin ωt = Re(−i F e^{iωt}))."""
     sigma = min(-al.eigenvalues(p, a).real.max() for a in (0, 1))
-    run = simulate_absorber(p, duration_s=14.0 / sigma + 40 * math.pi / omega, force=(*force, omega), record_every=2)
-    return run
+    q = p.replace(rotor=dict(spin_speed_rad_s=omega, eccentricity_m=force_n / (p.rotor.mass_kg * omega * omega)))
+    return simulate_absorber(q, duration_s=14.0 / sigma + 40 * math.pi / omega, record_every=2)
 
 
 # -- parameters -------------------------------------------------------------------------------
@@ -66,7 +69,7 @@ def test_kind_none_leaves_the_plant_unchanged():
     other = default.replace(absorber=dict(mass_kg=7.0, damping_ns_per_m=1.0, cubic_stiffness_n_per_m3=5.0))
     for q in (default, other):
         assert np.array_equal(pack_plant(q), pack_plant(default))
-        assert np.array_equal(absorber_plant(q), pack_plant(default))
+        assert np.array_equal(loaded_plant(q), pack_plant(default))
     # the 8-state loop with kind none: the disk's trajectory is the 4-state kernel's, bit for bit
     s4 = np.array([1e-4, -5e-5, 0.0, 0.02])
     n, h = 4000, default.numerics.step_s
@@ -82,11 +85,11 @@ def test_absorber_weight_keeps_the_rest_static():
                                             cubic_stiffness_asymmetry_n_per_m3=0.0), absorber=change)
         run = simulate_absorber(p, duration_s=0.05, record_every=100)
         assert np.max(np.abs(run.state[:, [0, 1, 4, 5]])) < 1e-15
-        assert pack_plant(p)[P_YS] > absorber_plant(p)[P_YS]  # the loaded sag is deeper
+        assert pack_plant(p)[P_YS] > loaded_plant(p)[P_YS]  # the loaded sag is deeper
         # without the absorber's weight on the shaft the disk would sink by about m_a g / k_total
         q = p.replace(absorber=dict(kind="none"))
-        assert absorber_plant(q)[P_YS] - absorber_plant(p)[P_YS] > 0.9 * p.absorber.mass_kg * 9.81 / (
-            p.rotor.stiffness_n_per_m + 3 * p.rotor.cubic_stiffness_n_per_m3 * absorber_plant(p)[P_YS] ** 2)
+        assert loaded_plant(q)[P_YS] - loaded_plant(p)[P_YS] > 0.9 * p.absorber.mass_kg * 9.81 / (
+            p.rotor.stiffness_n_per_m + 3 * p.rotor.cubic_stiffness_n_per_m3 * loaded_plant(p)[P_YS] ** 2)
 
 
 def test_coupling_force_is_equal_and_opposite_spring_and_damper():
@@ -131,12 +134,12 @@ def test_linear_frf_matches_simulation():
         X = harmonic_amplitude(steady_run(p, w), w, column=0)
         H = al.frf(p, w) * 0.01
         worst = max(worst, abs(X - H) / abs(H))
-    # the y axis (its own stiffness at the sag), and the absorber's response
+    # the y axis (its own stiffness at the sag; forced by F sin ωt), and the absorber's response
     w = peaks[1]
-    run = steady_run(p, w, force=(0.0, 0.01))
-    Hy = al.frf(p, w, axis=1) * 0.01
+    run = steady_run(p, w)
+    Hy = al.frf(p, w, axis=1) * -0.01j
     worst = max(worst, abs(harmonic_amplitude(run, w, column=1) - Hy) / abs(Hy))
-    Ha = al.absorber_frf(p, w, axis=1) * 0.01
+    Ha = al.absorber_frf(p, w, axis=1) * -0.01j
     worst = max(worst, abs(harmonic_amplitude(run, w, column=5) - Ha) / abs(Ha))
     assert worst < 0.005, f"linear FRF vs simulation: worst relative error {worst:.2e}"
 
@@ -168,7 +171,7 @@ def test_den_hartog_tuning_flattens_the_peak():
     assert peak <= mag.max() <= 1.01 * peak
     # the undamped primary alone would be unbounded at wp; one simulated point at the top of the curve
     w = grid[mag.argmax()]
-    X = harmonic_amplitude(steady_run(p, w, force=(1.0, 0.0)), w)
+    X = harmonic_amplitude(steady_run(p, w, force_n=1.0), w)
     assert abs(X) * k == pytest.approx(mag.max(), rel=0.005)
     assert abs(X) * k == pytest.approx(peak, rel=0.01)
 

@@ -3,8 +3,8 @@ passive absorber (MODEL.md §5.3).
 
 (a) with every coupling constant zero the kernel's disk is the 4-state kernel's bit for bit, through rub
     crossings (the same step, hold and contact splitting: adding 0.0 changes no bit);
-(b) under the continuous PD law it is the offline 8-state loop (rotor_controller.offline.absorber_loop) bit
-    for bit, on a rubbing orbit with a TMD (the same operations in the same order);
+(b) (the continuous-law variant of the same factory runs rotor_controller.offline.absorber_loop: its checks
+    through rub are in tests/unit/test_absorber_sweeps.py);
 (c) through rub with a TMD it converges at 4th order against a fine reference (the same kernel at h/64,
     itself within 1e-13 c0 of h/128): ratios per halving in 12–20, the band of docs/NUMERICS.md §2 (2⁴
     with an O(ω h) correction); the plain kernel, not split at the crossing, is tens of times worse;
@@ -17,8 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rotor_controller.law.pd_law import law_vector, pd_currents, pole_currents
-from rotor_controller.offline.absorber_loop import simulate_absorber
+from rotor_controller.law.pd_law import law_vector, pole_currents
 from rotor_controller.offline.closed_loop import AbsorberTrajectory, simulate_sampled
 from rotor_sim.engine.sim_engine import SimEngine
 from rotor_sim.model.presets import preset
@@ -28,7 +27,6 @@ from rotor_sim.physics.integrators import held_currents, rk4_held
 from rotor_sim.physics.plant import pack_plant, stator_rho
 
 TMD = {"kind": "tmd"}  # the defaults: m_a = 0.15 kg, k_a = 8 kN/m, c_a = 8.8 N s/m
-rk4_pd_8 = make_rk4_absorber(pd_currents)
 plain_held_8 = make_rk4_absorber(held_currents, contact_events=False)
 
 
@@ -51,18 +49,6 @@ def test_a_decoupled_absorber_leaves_the_4_state_kernel_bit_for_bit_through_rub(
         rk4_absorber_held(s8, sa, tr.currents[k], tr.phase[k], tr.omega[k], 0.0, h, n, P, A)
         assert np.array_equal(s8, s4), k
     assert contact_switches(tr.state, P) >= 40  # the steps split at the stator are in it (80 switches)
-
-
-# -- (b) ---------------------------------------------------------------------------------------
-def test_under_the_continuous_law_the_kernel_is_the_offline_absorber_loop():
-    p = preset("off_chaos").replace(absorber=TMD)
-    h, n = p.numerics.step_s, 6000  # 0.3 s, one call: the same step times k h as the offline loop
-    s0 = np.array([2e-4, -1e-4, 0.05, 0.02])
-    run = simulate_absorber(p, state0=s0, duration_s=n * h, record_every=20)
-    s, sa = s0.copy(), s0.copy()
-    rk4_pd_8(s, sa, law_vector(p), 0.0, p.rotor.spin_speed_rad_s, 0.0, h, n, loaded_plant(p), absorber_vector(p))
-    assert np.array_equal(np.concatenate([s, sa]), run.state[-1])
-    assert contact_switches(run.disk, loaded_plant(p)) >= 4  # rubbing: the split steps agree too
 
 
 # -- (c) ---------------------------------------------------------------------------------------

@@ -5,10 +5,10 @@
 (b) with a TMD a point is labelled on its eight states: on a linear rotor at the resonance speed the peak
     r/c0 is the 4-DOF closed form (|H(Ω)| m e Ω²) with and without the TMD, and λ is the slowest decay rate of
     the 8-state linear system, not the disk's own;
-(c) the 8-state loop splits its steps at the stator crossings: with the absorber off it is the 4-state kernel
-    bit for bit through a rub, with a tiny absorber it differs by O(m_a/m), it agrees with the twin's 8-state
-    kernel bit for bit, and on a conservative rubbing rotor it keeps the energy to RK4's order where plain
-    steps lose it at every crossing;
+(c) the 8-state loop (the twin's one 8-state kernel) splits its steps at the stator crossings: with the
+    absorber off it is the 4-state kernel bit for bit through a rub, with a tiny absorber it differs by
+    O(m_a/m), and on a conservative rubbing rotor it keeps the energy to RK4's order where plain steps lose
+    it at every crossing;
 (d) the SI axes (``amb.air_gap_m``, ``absorber.*``) of a sweep and a map, the presets, and the paths that
     integrate the disk alone refusing an absorber.
 """
@@ -19,9 +19,9 @@ import math
 
 import numpy as np
 import pytest
-from rotor_controller.law.pd_law import law_vector
-from rotor_controller.offline.absorber_loop import absorber_plant, simulate_absorber, step8
-from rotor_controller.offline.closed_loop import batch_poincare, poincare_phases, rk4_pd, rk4_pd_absorber
+from rotor_controller.law.pd_law import law_vector, pd_currents
+from rotor_controller.offline.absorber_loop import simulate_absorber
+from rotor_controller.offline.closed_loop import batch_poincare, poincare_phases, rk4_pd
 from rotor_monitor.cli.main import main
 from rotor_monitor.sweeps import absorber_labels as abl
 from rotor_monitor.sweeps import reference_labels as rl
@@ -35,6 +35,7 @@ from rotor_sim.model.groups import natural_frequency
 from rotor_sim.model.params import ParameterError, TwinParams
 from rotor_sim.model.presets import NES_ON_RUB_RIG, TMD_ON_RUB_RIG, preset
 from rotor_sim.physics.absorber_force import absorber_vector, den_hartog
+from rotor_sim.physics.absorber_integrator import loaded_plant, make_rk4_absorber
 from rotor_sim.physics.plant import pack_plant
 
 CHEAP = dict(n_transient=30, n_record=60, n_dense=5)
@@ -137,7 +138,8 @@ def test_the_eight_state_loop_is_the_four_state_kernel_through_a_rub_with_the_ab
     assert np.sum(np.diff(rho > 1.0) != 0) >= 20  # measured 28 crossings in 0.2 s
     ref = s4.copy()
     rk4_pd(ref, law_vector(p), 0.0, p.rotor.spin_speed_rad_s, 0.0, h, n, pack_plant(p))
-    assert np.array_equal(run.state[-1, :4], ref)  # kind none: every crossing split alike, bit for bit
+    end = simulate_absorber(p, state0=s4, duration_s=n * h, record_every=n).state[-1]  # one call, as rk4_pd's
+    assert np.array_equal(end[:4], ref)  # kind none: every crossing split alike, bit for bit
     # a TMD of mass ratio μ_a: the disk differs by O(μ_a) (its force m_a ẍ_a on the disk, and its weight);
     # measured 21 μ_a c0 at μ_a = 1e-6 and 1e-9, i.e. linear in μ_a through the same 28 crossings
     diff = {}
@@ -149,19 +151,6 @@ def test_the_eight_state_loop_is_the_four_state_kernel_through_a_rub_with_the_ab
         diff[mu] = np.abs(end[:2] - ref[:2]).max() / c0
         assert diff[mu] < 100 * mu
     assert diff[1e-6] / diff[1e-9] == pytest.approx(1e3, rel=0.01)
-
-
-def test_the_offline_loop_and_the_twin_s_eight_state_kernel_agree_bit_for_bit_through_rub():
-    for name in ("off_chaos_tmd", "off_chaos_nes"):
-        p = preset(name).replace(amb=dict(air_gap_m=2e-4))  # a small clearance: the absorber rubs along
-        c0, h, n = p.amb.air_gap_m, p.numerics.step_s, 4000
-        s8 = np.concatenate([rubbing_start(p), [0.8 * c0, 0.1 * c0, 0.0, 0.0]])
-        run = simulate_absorber(p, state0=s8, duration_s=n * h, record_every=1)
-        assert np.sum(np.diff(np.hypot(run.state[:, 0], run.state[:, 1]) > c0) != 0) >= 10
-        s, sa = s8[:4].copy(), s8[4:].copy()
-        rk4_pd_absorber(s, sa, law_vector(p), 0.0, p.rotor.spin_speed_rad_s, 0.0, h, n, absorber_plant(p),
-                        absorber_vector(p))
-        assert np.array_equal(run.state[-1], np.concatenate([s, sa])), name
 
 
 def test_split_steps_keep_the_energy_of_a_conservative_rubbing_rotor():
@@ -192,10 +181,11 @@ def test_split_steps_keep_the_energy_of_a_conservative_rubbing_rotor():
         assert np.sum(np.diff(np.hypot(run.state[:, 0], run.state[:, 1]) > c0) != 0) >= 30
         drift[h] = np.max(np.abs(energy(run.state) - e0)) / e0
     h = p.numerics.step_s
-    s, G, P, A, F = s0.copy(), law_vector(p), absorber_plant(p), absorber_vector(p), np.zeros(3)
-    for k in range(int(round(0.1 / h))):  # plain RK4 steps, not split
-        s = step8(s, G, 0.0, r.spin_speed_rad_s, k * h, h, P, A, F)
-    plain = abs(energy(s)[0] - e0) / e0
+    plain_rk4 = make_rk4_absorber(pd_currents, contact_events=False)  # the same steps, not split
+    s, sa = s0[:4].copy(), s0[4:].copy()
+    plain_rk4(s, sa, law_vector(p), 0.0, r.spin_speed_rad_s, 0.0, h, int(round(0.1 / h)), loaded_plant(p),
+              absorber_vector(p))
+    plain = abs(energy(np.concatenate([s, sa]))[0] - e0) / e0
     assert drift[h] < 1e-5
     assert drift[h] / drift[0.5 * h] > 16.0  # at least RK4's 4th order through the crossings
     assert plain > 100.0 * drift[h]

@@ -9,10 +9,10 @@ switch r_s = c0 is a function of the disk's position only; the absorber rides on
 never touches the stator).  The disk's acceleration is :func:`.plant.accel` plus F_a / m, the
 absorber's −F_a / m_a, F_a the coupling force of :func:`.absorber_force.absorber_force`.
 
-Two consequences the tests check: with every coupling constant zero the disk's trajectory is that
-of the 4-state kernel bit for bit (adding 0.0 changes no bit), through rub crossings too; with the
-continuous PD law and no crossing it is the offline 8-state loop
-(``rotor_controller.offline.absorber_loop``) bit for bit (the same operations in the same order).
+A consequence the tests check: with every coupling constant zero the disk's trajectory is that of the
+4-state kernel bit for bit (adding 0.0 changes no bit), through rub crossings too.  The continuous-law
+variant (``make_rk4_absorber(pd_currents)``) is the offline 8-state loop of
+``rotor_controller.offline.absorber_loop`` and the sweeps' kernel.
 
 :data:`rk4_absorber_held` is the held-current (zero-order hold) kernel of the simulator
 (:class:`rotor_sim.engine.sim_engine.SimEngine`) and of the offline sampled-data reference.  The
