@@ -106,6 +106,10 @@ def real_time(duration: float, rate: float, domain: int, record: bool = False, r
             "rho_max": st["rho_max"], "unbounded": st["unbounded"],
             "late_pct": 100.0 * st.get("late_answers", 0) / max(ticks, 1),
             "skipped_pct": 100.0 * st.get("skipped_periods", 0) / max(ticks, 1),
+            # issue 16's late ticks: ticks run more than a period after their due time (a later one was already
+            # due), of the ticks run; the periods dropped to catch up are not ticks (skipped_pct)
+            "late_tick_pct": 100.0 * (st["missed_periods"] - st.get("skipped_periods", 0))
+            / max(st.get("ticks_run", ticks), 1),
             "failsafe": st.get("failsafe_engaged", 0), "jitter_p99_ms": 1e3 * st.get("tick_lateness_p99_s", np.nan),
             "rate_hz_achieved": st.get("ticks_run", 0) / st.get("wall_s", np.nan), "cpu_pct": cpu,
             "rt": summary.get("rt")}
@@ -223,12 +227,12 @@ def main(argv=None) -> int:
     print(f"highest rate held (ticks more than a period late < 1 %): {held:g} Hz" if held else "no rate held")
     rec = real_time(a.duration, 1000.0, domain, record=True)
     print(f"1 kHz with recording (bag + rerun .rrd): rt p50 {rec['rt_p50_ms']:.3f} ms, p99 {rec['rt_p99_ms']:.3f} ms, "
-          f"late ticks {rec['missed_pct']:.3f} %, late answers {rec['late_pct']:.2f} %; CPU % of a core {_cpu(rec)}")
+          f"late ticks {rec['late_tick_pct']:.3f} %, late answers {rec['late_pct']:.2f} %; CPU % of a core {_cpu(rec)}")
     rtr = None
     if not a.no_rt:
         rtr = real_time(a.duration, 1000.0, domain, record=True, rt=True)
         print(f"1 kHz with recording and --rt ({rtr['rt']}): rt p50 {rtr['rt_p50_ms']:.3f} ms, p99 "
-              f"{rtr['rt_p99_ms']:.3f} ms, late ticks {rtr['missed_pct']:.3f} %; CPU % {_cpu(rtr)}")
+              f"{rtr['rt_p99_ms']:.3f} ms, late ticks {rtr['late_tick_pct']:.3f} %; CPU % {_cpu(rtr)}")
     ls = lockstep(a.duration, domain, record=True)
     print(f"lockstep with recording: {ls['periods']} periods in {ls['wall_s']:.2f} s wall (first to last answer) = "
           f"{ls['periods_per_s']:.0f} periods/s ({ls['periods_per_s'] / floor_ls:.2f} of the echo's one-at-a-time "
@@ -238,15 +242,15 @@ def main(argv=None) -> int:
     if a.json:
         doc = {"floor_rt_p50_ms": base["p50_ms"], "floor_rt_p99_ms": base["p99_ms"],
                "twin_rt_p50_ms": twin and twin["rt_p50_ms"], "twin_rt_p99_ms": twin and twin["rt_p99_ms"],
-               "twin_late_tick_pct": twin and twin["missed_pct"],
+               "twin_late_tick_pct": twin and twin["late_tick_pct"],
                "rec_rt_p50_ms": rec["rt_p50_ms"], "rec_rt_p99_ms": rec["rt_p99_ms"],
-               "rec_late_tick_pct": rec["missed_pct"],
+               "rec_late_tick_pct": rec["late_tick_pct"],
                **{f"{n.split('_')[1]}_cpu_pct": rec["cpu_pct"].get(n) for n in NODES},
                "lockstep_periods_per_s": ls["periods_per_s"], "floor_lockstep_periods_per_s": floor_ls,
                "max_rate_hz": held, "load_start": load0, "load_end": load1, "duration_s": a.duration}
         if rtr is not None:
             doc.update(rt_rec_rt_p50_ms=rtr["rt_p50_ms"], rt_rec_rt_p99_ms=rtr["rt_p99_ms"],
-                       rt_rec_late_tick_pct=rtr["missed_pct"], rt_applied=rtr["rt"])
+                       rt_rec_late_tick_pct=rtr["late_tick_pct"], rt_applied=rtr["rt"])
         Path(a.json).write_text(json.dumps(doc, indent=2))
     return 0
 
