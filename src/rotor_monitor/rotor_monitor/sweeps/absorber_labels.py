@@ -35,6 +35,7 @@ from rotor_sim.model.params import TwinParams
 from rotor_sim.physics.plant import P_C0, P_XIX, P_XIY
 
 from rotor_monitor.sweeps import reference_labels as rl
+from rotor_monitor.sweeps.benettin import benettin_run
 from rotor_monitor.sweeps.scaling import revolution_tau, scale_of
 
 #: a fixed unit direction of the initial perturbation in the eight scaled coordinates (deterministic labels)
@@ -84,35 +85,12 @@ def benettin8(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int 
     n = len(points)
     pk = _Packed8(points)
     fid = np.array(states0, dtype=np.float64).reshape(n, N_STATE)
-    states = np.concatenate([fid, fid + d0 * _DIR8 * pk.scale])
-    out = np.empty((2 * n, 1, N_STATE))
-    section = np.empty((n, n_rev, N_STATE))
-    log_sum = np.zeros(n)
-    picker = rl._ThreadPicker(threads)
     spr = int(steps_per_rev)
 
-    def one_revolution():
+    def one_revolution(states, out):
         batch_absorber(states, pk.G, pk.phi, pk.omega, spr, 1, pk.P, pk.A, out)
 
-    try:
-        for j in range(n_rev):
-            picker.run(j, one_revolution)
-            dz = (states[n:] - states[:n]) / pk.scale
-            dist = np.sqrt(np.sum(dz * dz, axis=1))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                log_sum += np.log(dist / d0)
-                states[n:] = states[:n] + (dz * (d0 / dist)[:, None]) * pk.scale
-            bad = ~np.isfinite(states[n:]).all(axis=1)  # a lost copy restarts; its exponent is nan
-            if bad.any():
-                states[n:][bad] = states[:n][bad] + d0 * _DIR8 * pk.scale[bad]
-            section[:, j] = states[:n]
-            if progress is not None:
-                progress(1)
-    finally:
-        picker.restore()
-    with np.errstate(invalid="ignore"):
-        lam = log_sum / (n_rev * pk.rev_tau)
-    return lam, section, states[:n].copy()
+    return benettin_run(fid, _DIR8, pk.scale, pk.rev_tau, n_rev, one_revolution, d0, progress, threads)
 
 
 def _label_points8(points, states, n_record, steps_per_rev, max_record, progress, threads):

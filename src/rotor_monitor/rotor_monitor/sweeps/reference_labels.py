@@ -65,16 +65,15 @@ Thresholds, and why:
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
 from rotor_controller.offline.closed_loop import batch_inputs, batch_pd, batch_poincare, poincare_phases
-from rotor_sim.jit import JIT_ENABLED
 from rotor_sim.model.groups import natural_frequency
 from rotor_sim.model.params import TwinParams
 
 from rotor_monitor.motion.window_vote import class_name
+from rotor_monitor.sweeps.benettin import benettin_run
 from rotor_monitor.sweeps.dense_orbit import contact_stats
 from rotor_monitor.sweeps.scaling import revolution_tau, state_scale, to_scaled
 
@@ -92,13 +91,6 @@ RUB_TOL = 1e-6
 #: the batch kernel of ``closed_loop`` (continuous PD), called directly so that one revolution
 #: per call does not re-pack the parameter points (the public ``batch_poincare`` re-packs them)
 _batch_kernel = batch_pd
-
-#: thread choice of the one-revolution kernel calls of :func:`benettin` (``threads="auto"``,
-#: docs/PHENOMENA.md §5): every PROBE_EVERY revolutions PROBE_CALLS calls are timed alternately
-#: on all threads and on one, and the faster runs until the next probe.  Results do not depend
-#: on it (the members are independent).
-PROBE_EVERY = 256
-PROBE_CALLS = 8
 
 #: a fixed unit direction for the initial perturbation (deterministic labels)
 _DIR0 = np.array([1.0, -0.7, 0.4, 0.9]) / np.linalg.norm([1.0, -0.7, 0.4, 0.9])
@@ -232,50 +224,6 @@ class _Packed:
         self.rev_tau = np.array([revolution_tau(q) for q in points])
 
 
-class _ThreadPicker:
-    """Chooses, by timing, the numba thread count of repeated small kernel calls (``threads``
-    "auto"), or uses a fixed count."""
-
-    def __init__(self, threads: str | int = "auto"):
-        self.active = JIT_ENABLED and threads == "auto"
-        self.fixed = None if threads == "auto" else int(threads)
-        if JIT_ENABLED:
-            import numba
-
-            self.numba = numba
-            self.default = numba.get_num_threads()
-            self.active = self.active and self.default > 1
-        self.choice = None
-        self.times = {}
-
-    def run(self, j: int, call) -> None:
-        if not JIT_ENABLED:
-            call()
-            return
-        if not self.active:
-            n = self.fixed or self.default
-            self.numba.set_num_threads(n)
-            call()
-            return
-        k = j % PROBE_EVERY
-        if k < PROBE_CALLS:
-            n = self.default if k % 2 == 0 else 1
-            self.numba.set_num_threads(n)
-            t0 = time.perf_counter()
-            call()
-            self.times.setdefault(n, []).append(time.perf_counter() - t0)
-            if k == PROBE_CALLS - 1:
-                self.choice = min(self.times, key=lambda m: float(np.median(self.times[m])))
-                self.times = {}
-            return
-        self.numba.set_num_threads(self.choice or self.default)
-        call()
-
-    def restore(self) -> None:
-        if JIT_ENABLED:
-            self.numba.set_num_threads(self.default)
-
-
 def benettin(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int = 400, d0: float = D0,
              progress=None, threads: str | int = "auto"):
     """Largest Lyapunov exponent of each point: fiducial and perturbed copy integrated as two
@@ -284,40 +232,17 @@ def benettin(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int =
     Returns ``(lam, section, final)``: lam (N,) in 1/τ (nan if a copy stopped being finite),
     section (N, n_rev, 4) the fiducial's SI section points, final (N, 4) its last state.
     ``progress`` is called with 1 after each revolution.  ``threads``: the numba thread count
-    of the one-revolution calls, or "auto" to choose it by timing (:data:`PROBE_EVERY`).
+    of the one-revolution calls, or "auto" to choose it by timing (:data:`rotor_monitor.sweeps.benettin.PROBE_EVERY`).
     """
     n = len(points)
     pk = _Packed(points)
     fid = np.array(states0, dtype=np.float64).reshape(n, 4)
-    states = np.concatenate([fid, fid + d0 * _DIR0 * pk.scale])
-    out = np.empty((2 * n, 1, 4))
-    section = np.empty((n, n_rev, 4))
-    log_sum = np.zeros(n)
-    picker = _ThreadPicker(threads)
     spr = int(steps_per_rev)
 
-    def one_revolution():
+    def one_revolution(states, out):
         _batch_kernel(states, pk.G, pk.phi, pk.omega, spr, 1, pk.P, out)
 
-    try:
-        for j in range(n_rev):
-            picker.run(j, one_revolution)
-            dz = (states[n:] - states[:n]) / pk.scale
-            dist = np.sqrt(np.sum(dz * dz, axis=1))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                log_sum += np.log(dist / d0)
-                states[n:] = states[:n] + (dz * (d0 / dist)[:, None]) * pk.scale
-            bad = ~np.isfinite(states[n:]).all(axis=1)  # a lost copy restarts; its exponent is nan
-            if bad.any():
-                states[n:][bad] = states[:n][bad] + d0 * _DIR0 * pk.scale[bad]
-            section[:, j] = states[:n]
-            if progress is not None:
-                progress(1)
-    finally:
-        picker.restore()
-    with np.errstate(invalid="ignore"):
-        lam = log_sum / (n_rev * pk.rev_tau)
-    return lam, section, states[:n].copy()
+    return benettin_run(fid, _DIR0, pk.scale, pk.rev_tau, n_rev, one_revolution, d0, progress, threads)
 
 
 def label_points(points: list[TwinParams], states, n_record: int = 1000, steps_per_rev: int = 400,
