@@ -18,7 +18,7 @@ import time
 import numpy as np
 from rotor_sim.model.params import ParameterError
 
-from rotor_monitor.cli.common import add_param_args, out_dir, params_from_args, run_label, with_ext
+from rotor_monitor.cli.common import add_param_args, check_revolutions, out_dir, params_from_args, run_label, with_ext
 from rotor_monitor.cli.progress import TerminalProgress
 from rotor_monitor.sweeps.bifurcation import SWEEPABLE, group_name, planned_revolutions, sweep
 
@@ -73,13 +73,7 @@ def run(args: argparse.Namespace) -> int:
     p, source = params_from_args(args)
     if args.points < 2:
         raise ParameterError(f"--points: expected at least 2, got {args.points}")
-    for name in ("transient", "dense", "keep"):
-        if getattr(args, name) < 0:
-            raise ParameterError(f"--{name}: expected >= 0, got {getattr(args, name)}")
-    if args.record < 20:
-        raise ParameterError(f"--record: expected at least 20 revolutions, got {args.record}")
-    if args.steps_per_rev < 16:
-        raise ParameterError(f"--steps-per-rev: expected at least 16, got {args.steps_per_rev}")
+    check_revolutions(args, ("transient", "dense", "keep"))
     g = group_name(args.param)
     fixed = parse_sets(args.set)
     a, b = args.range

@@ -77,6 +77,18 @@ def require_range(flag: str, value: float | None, lo: float, hi: float) -> None:
         raise ParameterError(f"{flag}: accepted {lo:g} to {hi:g}, got {value}")
 
 
+def check_revolutions(args: argparse.Namespace, counts=("transient", "dense")) -> None:
+    """The revolution counts of a sweep command: each of ``counts`` >= 0, ``--record`` >= 20 (a Lyapunov
+    record), ``--steps-per-rev`` >= 16."""
+    for name in counts:
+        if getattr(args, name) < 0:
+            raise ParameterError(f"--{name}: expected >= 0, got {getattr(args, name)}")
+    if args.record < 20:
+        raise ParameterError(f"--record: expected at least 20 revolutions, got {args.record}")
+    if args.steps_per_rev < 16:
+        raise ParameterError(f"--steps-per-rev: expected at least 16, got {args.steps_per_rev}")
+
+
 def out_dir(path: str | Path, flag: str = "--out") -> Path:
     """The ``--out DIR`` of a command that writes several files: created now, before the work,
     and refused (one line, exit code 2) when it is a file or cannot be created."""

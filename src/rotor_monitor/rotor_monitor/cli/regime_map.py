@@ -18,7 +18,7 @@ import sys
 from rotor_sim.model.params import ParameterError
 
 from rotor_monitor.cli.bifurcation import parse_sets
-from rotor_monitor.cli.common import add_param_args, out_dir, params_from_args, run_label, with_ext
+from rotor_monitor.cli.common import add_param_args, check_revolutions, out_dir, params_from_args, run_label, with_ext
 from rotor_monitor.cli.progress import TerminalProgress
 from rotor_monitor.sweeps.bifurcation import SWEEPABLE
 from rotor_monitor.sweeps.regime_map import Checkpoint, axis_values, compute_map, make_spec
@@ -126,13 +126,7 @@ def _axis(flag: str, items: list[str]):
 
 
 def _check(args: argparse.Namespace) -> None:
-    for name in ("transient", "dense"):
-        if getattr(args, name) < 0:
-            raise ParameterError(f"--{name}: expected >= 0, got {getattr(args, name)}")
-    if args.record < 20:
-        raise ParameterError(f"--record: expected at least 20 revolutions, got {args.record}")
-    if args.steps_per_rev < 16:
-        raise ParameterError(f"--steps-per-rev: expected at least 16, got {args.steps_per_rev}")
+    check_revolutions(args)
     if args.batch is not None and args.batch < 1:
         raise ParameterError(f"--batch: expected at least 1 point, got {args.batch}")
     if args.workers is not None and args.workers < 1:

@@ -95,22 +95,7 @@ def benettin8(points: list[TwinParams], states0, n_rev: int, steps_per_rev: int 
 
 def _label_points8(points, states, n_record, steps_per_rev, max_record, progress, threads):
     """:func:`.reference_labels.label_points` on the eight states (the same run-on of transient points)."""
-    n = len(points)
-    max_record = 4 * n_record if max_record is None else max_record
-    lam, section, final = benettin8(points, states, n_record, steps_per_rev, progress=progress, threads=threads)
-    labels = [rl.label_from_record(section[i], lam[i], points[i]) for i in range(n)]
-    total = n_record
-    while total + n_record <= max_record:
-        todo = [i for i in range(n) if labels[i].kind == "transient"]
-        if not todo:
-            break
-        lam2, sec2, fin2 = benettin8([points[i] for i in todo], final[todo], n_record, steps_per_rev,
-                                     progress=progress, threads=threads)
-        total += n_record
-        for k, i in enumerate(todo):
-            section[i], final[i] = sec2[k], fin2[k]
-            labels[i] = rl.label_from_record(sec2[k], lam2[k], points[i], n_total=total)
-    return labels, section, final
+    return rl.label_with(benettin8, points, states, n_record, steps_per_rev, max_record, progress, threads)
 
 
 @njit(parallel=True)

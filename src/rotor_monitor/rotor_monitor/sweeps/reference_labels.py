@@ -253,17 +253,24 @@ def label_points(points: list[TwinParams], states, n_record: int = 1000, steps_p
     Returns ``(labels, section, final)``: section (N, n_record, 4) SI is each point's last
     record, final (N, 4) its last state.
     """
+    return label_with(benettin, points, states, n_record, steps_per_rev, max_record, progress, threads)
+
+
+def label_with(measure, points: list[TwinParams], states, n_record: int, steps_per_rev: int,
+               max_record: int | None, progress, threads):
+    """:func:`label_points` with the record taken by ``measure`` (:func:`benettin`, or the 8-state
+    ``absorber_labels.benettin8``): the transient points run on with fresh records."""
     n = len(points)
     max_record = 4 * n_record if max_record is None else max_record
-    lam, section, final = benettin(points, states, n_record, steps_per_rev, progress=progress, threads=threads)
+    lam, section, final = measure(points, states, n_record, steps_per_rev, progress=progress, threads=threads)
     labels = [label_from_record(section[i], lam[i], points[i]) for i in range(n)]
     total = n_record
     while total + n_record <= max_record:
         todo = [i for i in range(n) if labels[i].kind == "transient"]
         if not todo:
             break
-        lam2, sec2, fin2 = benettin([points[i] for i in todo], final[todo], n_record, steps_per_rev,
-                                    progress=progress, threads=threads)
+        lam2, sec2, fin2 = measure([points[i] for i in todo], final[todo], n_record, steps_per_rev,
+                                   progress=progress, threads=threads)
         total += n_record
         for k, i in enumerate(todo):
             section[i], final[i] = sec2[k], fin2[k]
