@@ -53,7 +53,7 @@ GATE_ATTACKS = {
     "off_grid": ({"off_grid"}, {"off_grid"}),
     "non_finite": ({"non_finite"}, {"non_finite"}),
     "wrong_shape": ({"length", "names"}, set()),
-    "velocity_ahead": (set(), {"ahead"}),  # a velocity stamped 20 samples ahead
+    "velocity_ahead": (set(), {"ahead"}),  # a velocity stamped 10^6 samples ahead
     "displacement_far": (set(), {"displacement_range"}),  # 1,000 m
     "duplicate_samples": (set(), set()),  # the sample in flight again, 5 c0 off: a duplicate, ignored
 }

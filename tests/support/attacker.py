@@ -88,9 +88,9 @@ ATTACKS = {
                               (COIL_CURRENTS, currents(stamp_from_ns(k * T_NS), [1.0] * 8)),
                               (COIL_CURRENTS, wrong_names(stamp_from_ns(k * T_NS))),
                               (SHAFT, JointState(header=samples(stamp_from_ns(k * T_NS))[SHAFT].header))],
-    # 20 samples ahead of what the attacker saw: more than one ahead of the controller's newest even when
-    # the attacker's view lags (one ahead is velocity_next: in the window, so not refused)
-    "velocity_ahead": lambda k: [(VELOCITY, samples(stamp_from_ns((k + 20) * T_NS), vx=0.01)[VELOCITY])],
+    # far ahead of what the attacker saw, so more than one ahead of the controller's newest however far
+    # the attacker's view lags (a lockstep loop outruns it; one ahead is velocity_next: in the window)
+    "velocity_ahead": lambda k: [(VELOCITY, samples(stamp_from_ns((k + FAR) * T_NS), vx=0.01)[VELOCITY])],
     "displacement_far": lambda k: [(DISPLACEMENT, samples(stamp_from_ns((k + 1) * T_NS), x=1e3)[DISPLACEMENT])],
     # well-formed and within every window: the sample in flight again, far off (a spoofed duplicate)
     "duplicate_samples": lambda k: [(DISPLACEMENT, samples(stamp_from_ns(k * T_NS), x=5 * C0)[DISPLACEMENT])],
@@ -134,6 +134,15 @@ def main(argv=None) -> int:
         create_publishers()
     published = dict.fromkeys(TOPICS_USED, 0)
     newest = [-1]
+    seen = [0]  # displacements taken
+
+    def drain(ex, most: int = 10_000) -> None:
+        """Take every displacement already queued, so ``newest`` is the newest sample, not one a round."""
+        for _ in range(most):
+            before = seen[0]
+            ex.spin_once(timeout_sec=0.0)
+            if seen[0] == before:
+                return
 
     def send(batch):
         if not pubs:
@@ -143,6 +152,7 @@ def main(argv=None) -> int:
             published[topic] += 1
 
     def on_sample(msg):
+        seen[0] += 1
         ns = ns_from_stamp(msg.header.stamp)
         if ns >= 0 and ns % T_NS == 0 and ns // T_NS > newest[0]:
             newest[0] = ns // T_NS
@@ -160,6 +170,7 @@ def main(argv=None) -> int:
     try:
         while time.monotonic() - t0 < args.duration:
             ex.spin_once(timeout_sec=pause if racing else 0.0)
+            drain(ex)
             if periodic and pubs:
                 for attack in periodic:
                     send(attack(max(newest[0], 0)))

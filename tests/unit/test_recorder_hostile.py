@@ -18,6 +18,7 @@ from rotor_monitor.record.bag_writer import BagWriter
 from rotor_monitor.record.sample_sequence import CONFIRM, MAX_INDEX, YOUNG_RUN, SampleSequence
 from rotor_monitor.record.topic_recorder import TWIN_TOPICS, TopicRecorder, twin_bag_writer
 from rotor_sim.model.params import TwinParams, to_ros_yaml
+from rotor_sim.ros.publisher_watch import GraphView
 from rotor_sim.ros.topics import CLOCK, COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, PER_SAMPLE_TOPICS
 from support.bag_fixtures import read_with_rosbags
 from support.twin_bags import T0, T, cdr, sample_msgs
@@ -352,3 +353,102 @@ def test_a_foreign_publisher_seen_before_the_first_message_makes_the_sequence_su
     rec.close()
     e = rec.summary()["topics"][COIL_CURRENTS]
     assert (e["first_k"], e["last_k"], e["missing"], e["runs"]) == (0, N - 1, 0, 1), e
+
+
+VIEWS = {"expected": GraphView(True, False, False), "pending": GraphView(False, False, True),
+         "foreign": GraphView(True, True, False), "foreign_alone": GraphView(False, True, False),
+         "foreign_pending": GraphView(False, True, True)}
+
+
+class Graph:
+    """A node's view of one topic's publishers (``TwinNode.topic_view``), changed by the test."""
+
+    def __init__(self, state: str):
+        self.state, self.asked = state, 0
+
+    def __call__(self, topic: str | None = None) -> GraphView:
+        self.asked += 1
+        return VIEWS[self.state]
+
+
+def test_a_stream_in_order_before_the_simulator_is_not_its_run(tmp_path):
+    """An attacker on the topic before the simulator starts sends samples in order from some k (CI:
+    its own displacements fed back, k = 919, 920, ...); taken as the run, the simulator's sample 0
+    later looked like a restart while a foreign publisher was on: its whole run was set aside.  The
+    attacker's node not described yet when its first samples came (pending), they are held; once it
+    is described as foreign they are refused, and the simulator's run is indexed from 0."""
+    graph = Graph("pending")
+    rec = recorder(tmp_path / "bag")
+    rec.set_trust(graph)
+    for k in range(919, 919 + 3 * CONFIRM):  # held while the graph does not say whose they are
+        rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, k), T0 + k)
+    assert rec.summary()["topics"][DISPLACEMENT]["unindexed"] == {"pending": 3 * CONFIRM}
+    graph.state = "foreign_alone"  # described: the attacker's, and nobody else is on the topic
+    for k in range(919 + 3 * CONFIRM, 919 + 4 * CONFIRM):
+        rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, k), T0 + k)
+    graph.state = "foreign_pending"  # the simulator appears, not described yet
+    for k in range(3):
+        rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, k), T0 + 1000 + k)
+        rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, 1000 + k), T0 + 1000 + k)  # the attacker's, on
+    graph.state = "foreign"  # described: expected, beside the attacker
+    for k in range(3, N):
+        rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, k), T0 + 1000 + k)
+        rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, 1000 + k), T0 + 1000 + k)
+    rec.close()
+    e = rec.summary()["topics"][DISPLACEMENT]
+    assert (e["first_k"], e["last_k"], e["missing"], e["runs"]) == (0, N - 1, 0, 1), e
+    # the attacker's: before the simulator, beside it while its start was held (only a start at 0 can be the run
+    # beside a foreign writer), and after (a jump while foreign)
+    assert e["unindexed"] == {"start_while_foreign": 4 * CONFIRM + 3, "jump_while_foreign": N - 3}, e["unindexed"]
+
+
+def test_a_jump_or_restart_is_confirmed_only_if_no_foreign_publisher_came_meanwhile():
+    """The graph is polled twice a second: the fresh view at confirmation refuses what an attacker
+    that came between two polls sent in order; with only the expected writer, or one the graph
+    does not describe yet (a restarted simulator's first moments), the run is taken."""
+    for state, taken in (("expected", True), ("pending", True), ("foreign", False)):
+        graph = Graph("expected")
+        s = SampleSequence(T)
+        s.trust = graph
+        for k in range(100):
+            s.add(k * T)
+        assert graph.asked == 1  # at the run's first sample only
+        held = [s.add(k * T) for k in range(CONFIRM - 1)]  # a restart, held
+        assert all(v.held for v in held)
+        graph.state = state
+        v = s.add((CONFIRM - 1) * T)
+        assert (v.new_run, s.runs) == ((True, 2) if taken else (False, 1)), state
+        if not taken:
+            assert v.refused == "restart_while_foreign" and s.unindexed["restart_while_foreign"] == CONFIRM
+        assert graph.asked == 3  # and at the hold and at the confirmation, not for every sample
+
+
+def test_the_simulator_not_described_yet_loses_none_of_its_first_samples():
+    """The usual start: the simulator's writer matched before its node's description came."""
+    graph = Graph("pending")
+    s = SampleSequence(T)
+    s.trust = graph
+    assert all(s.add(k * T, k).held for k in range(5))
+    graph.state = "expected"
+    v = s.add(5 * T, 5)
+    assert v.released == [(k, False, k) for k in range(6)] and (s.first_k, s.last_k, s.missing) == (0, 5, 0)
+
+
+def test_beside_a_foreign_publisher_a_start_near_0_waits_for_the_simulator_and_a_lone_stream_is_refused():
+    """A stream from near 0 while only an attacker is on the graph is held for START_GRACE_S, then
+    refused; the simulator's first samples, which may come a few milliseconds before its writer is
+    on the graph (CI: samples 0..6 of a lockstep run lost so), are held and taken once it is."""
+    now = [0.0]
+    graph = Graph("foreign_alone")
+    s = SampleSequence(T, clock=lambda: now[0])
+    s.trust = graph
+    for k in range(1, 120):  # the attacker's, from 1, alone, 0.6 s
+        now[0] += 0.005
+        s.add(k * T, "attacker")
+    assert s.last_k is None and s.unindexed["start_while_foreign"] > 0
+    assert all(s.add(k * T).refused == "start_while_foreign" for k in range(120, 140))  # past FREE_GAP: at once
+    sim = [s.add(k * T, k) for k in range(7)]  # the simulator's, before its writer is on the graph
+    assert all(v.held for v in sim)
+    graph.state = "foreign"
+    v = s.add(7 * T, 7)
+    assert v.released == [(k, False, k) for k in range(8)] and (s.first_k, s.last_k, s.missing) == (0, 7, 0)

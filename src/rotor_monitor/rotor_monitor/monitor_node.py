@@ -160,6 +160,9 @@ class MonitorNode(TwinNode):
         ctrl = names(self.opt["expected_controllers"])
         self.watch_publishers({t: (*TOPICS[t].publishers, *(ctrl if t == COIL_CURRENTS else ()))
                                for t in sorted(PER_SAMPLE_TOPICS)}, self.pub_diag, on_change=self.foreign_changed)
+        self.stamps.trust = lambda: self.topic_view(DISPLACEMENT)  # no stream before the simulator's is the run
+        if self.outputs.recorder is not None:
+            self.outputs.recorder.set_trust(self.topic_view)
 
     def foreign_changed(self, changes) -> None:
         """A foreign publisher appeared or left: the recorder marks what it receives meanwhile, and no

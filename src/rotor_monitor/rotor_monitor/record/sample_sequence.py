@@ -10,6 +10,8 @@ message lost, the newest k arriving again a lockstep resend, and a stamp that ca
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 __all__ = ["INDEX_REFUSALS", "SampleSequence", "Verdict", "sample_index"]
@@ -28,6 +30,13 @@ WINDOW_BYTES = 1 << 17
 #: forged stamps a few tens of periods ahead can come before the simulator's first ones (a restart
 #: this soon after a start is not a case: the simulator runs for longer than 64 ms)
 YOUNG_RUN = 4 * FREE_GAP
+#: a run's first samples, while the graph describes no expected writer but one it does not know yet
+#: (pending: the simulator's first moments, or an attacker's), are held at most this long; an
+#: undescribed writer is foreign after 5 s (``PublisherWatch.unknown_grace_s``)
+MAX_START_HOLD_S = 6.0
+#: ... and refused once only foreign writers have been on the graph this long (wall seconds) since the
+#: first: the simulator's first samples may come a few milliseconds before its writer is on the graph
+START_GRACE_S = 0.5
 
 
 @dataclass
@@ -62,8 +71,8 @@ def sample_index(stamp: int, period_ns: int) -> tuple[int | None, str | None]:
 class _Candidate:
     """Samples held until ``CONFIRM`` of them in order show a new run (``restart``) or a jump ahead."""
 
-    def __init__(self, kind: str, k: int, payload):
-        self.kind, self.held, self.dups = kind, [(k, payload)], 0
+    def __init__(self, kind: str, k: int, payload, since: float = 0.0):
+        self.kind, self.held, self.dups, self.since = kind, [(k, payload)], 0, since
 
     @property
     def last(self) -> int:
@@ -80,12 +89,20 @@ class SampleSequence:
     from k = 0), is held until ``CONFIRM`` samples in order (gaps of at most ``FREE_GAP``) follow
     it, and then indexed (the jump) or starts a new run (the restart); a sample that breaks the
     order first sets the held ones aside; while a foreign publisher is on the topic (``suspect``)
-    no jump or restart is taken at all.  An old sample seen before is a replay, set aside.
+    no jump or restart is taken at all.  ``trust`` (a node's fresh view of the topic's publishers,
+    a ``GraphView`` from ``TwinNode.topic_view``; None offline) is asked before a run's first
+    sample is taken, so a stream sent before the simulator's never becomes the run: while no
+    expected publisher is described the samples in order are held (up to ``MAX_START_HOLD_S``),
+    taken once one is, refused when they begin past ``FREE_GAP`` beside a foreign publisher (the
+    simulator starts at 0) or when only foreign publishers were on for ``START_GRACE_S``; and
+    before a jump or restart is held or confirmed (the graph between two polls).  An old sample
+    seen before is a replay, set aside.
     Set-aside samples are counted by reason in ``unindexed`` and never change the bitmap, the run
     or the missing samples.  Missing samples are counted per run and summed."""
 
-    def __init__(self, period_ns: int):
+    def __init__(self, period_ns: int, clock: Callable[[], float] = time.monotonic):
         self.period_ns = period_ns
+        self.clock = clock  # wall seconds, for START_GRACE_S
         self.max_jump = max(CONFIRM, int(MAX_JUMP_S * 1e9 // period_ns))
         self.bits = bytearray()
         self.base_byte = 0  # the bitmap's first byte holds samples 8 * base_byte ...
@@ -100,6 +117,9 @@ class SampleSequence:
         self._cand: _Candidate | None = None
         #: a foreign publisher is on the topic: no jump or restart is taken (``<kind>_while_foreign``)
         self.suspect = False
+        #: () -> GraphView: who is on the topic now (None: ask nobody)
+        self.trust: Callable[[], object] | None = None
+        self.max_start_hold = int(MAX_START_HOLD_S * 1e9 // period_ns)
 
     @property
     def off_grid(self) -> int:
@@ -120,6 +140,8 @@ class SampleSequence:
             self.refuse(reason)
             return Verdict(refused=reason)
         c = self._cand
+        if c is not None and c.kind == "start":
+            return self._start(stamp, k, payload)
         if c is not None and c.kind == "restart" and k > self.last_k:
             self._abandon()  # the current run goes on: no restart
         elif c is not None:
@@ -135,6 +157,13 @@ class SampleSequence:
             self._abandon()
         last = self.last_k
         if last is None:
+            view = self.trust() if self.trust is not None else None
+            if view is not None and not view.expected:  # the simulator's first moments, or not its samples
+                if view.foreign and k > FREE_GAP:  # beside a foreign writer only a start at 0 can be the run
+                    self.refuse("start_while_foreign")
+                    return Verdict(refused="start_while_foreign")
+                self._cand = _Candidate("start", k, payload, self.clock())
+                return Verdict(held=True)
             if k <= FREE_GAP:
                 return Verdict(released=[self._index(k, payload)])
             return self._hold("jump", k, payload)
@@ -158,7 +187,7 @@ class SampleSequence:
         return Verdict(refused="replayed")
 
     def _hold(self, kind: str, k: int, payload) -> Verdict:
-        if self.suspect:  # samples in order that confirm it could all be the foreign publisher's
+        if self.suspect or self._foreign():  # samples in order that confirm it could all be the foreign one's
             self.refuse(f"{kind}_while_foreign")
             return Verdict(refused=f"{kind}_while_foreign")
         self._cand = _Candidate(kind, k, payload)
@@ -168,8 +197,46 @@ class SampleSequence:
         c, self._cand = self._cand, None
         self.refuse(f"unconfirmed_{c.kind}", len(c.held) + c.dups)
 
+    def _foreign(self) -> bool:
+        return self.trust is not None and self.trust().foreign
+
+    def _start(self, stamp: int, k: int, payload) -> Verdict:
+        """A run's first samples, held while the graph describes no expected writer: taken once it
+        does; refused when a foreign writer is on and they begin past ``FREE_GAP`` (the simulator
+        starts at 0), when only foreign writers have been on for ``START_GRACE_S`` since they began,
+        or after ``MAX_START_HOLD_S``; then this sample on its own."""
+        c, view = self._cand, self.trust()
+        beyond = c.held[0][0] > FREE_GAP
+        alone_too_long = view.foreign_alone and self.clock() - c.since > START_GRACE_S
+        if not (view.expected or alone_too_long or (view.foreign and beyond) or len(c.held) >= self.max_start_hold):
+            if c.last < k <= c.last + FREE_GAP:
+                c.held.append((k, payload))
+                return Verdict(held=True)
+            if k == c.last and c.dups < HELD_DUPLICATES:
+                c.dups += 1
+                return Verdict(held=True)
+            # out of the held ones' order: one of the two streams is not the run
+            reason = "start_while_foreign" if view.foreign and k > FREE_GAP else "unconfirmed_start"
+            self.refuse(reason)
+            return Verdict(refused=reason)
+        self._cand = None
+        if view.expected and not (view.foreign and beyond):
+            self.duplicates += c.dups
+            out = Verdict(released=[self._index(kk, p) for kk, p in c.held])
+        else:
+            self.refuse("start_while_foreign" if view.foreign else "unconfirmed_start", len(c.held) + c.dups)
+            out = Verdict()
+        now = self.add(stamp, payload)
+        out.released += now.released
+        out.new_run, out.refused, out.held = now.new_run, now.refused, now.held
+        return out
+
     def _confirm(self) -> Verdict:
         c, self._cand = self._cand, None
+        if self._foreign():  # it came while the graph was between two polls
+            reason = f"{c.kind}_while_foreign"
+            self.refuse(reason, len(c.held) + c.dups)
+            return Verdict(refused=reason)
         out = Verdict(new_run=c.kind == "restart" and self.last_k is not None)
         if out.new_run:
             self._new_run()

@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import json
 import struct
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
+from rotor_sim.ros.publisher_watch import GraphView
 from rotor_sim.ros.topics import MONITOR_TOPICS, PER_SAMPLE_TOPICS, TWIN_TOPICS
 
 from rotor_monitor.record import msg_defs
@@ -66,6 +67,8 @@ class TopicRecorder:
         self.foreign_pubs: dict[str, dict[str, dict]] = {}  # topic -> GID -> publisher (node, gid, first_seen...)
         self.foreign_now: set[str] = set()  # topics with a foreign publisher present
         self.while_foreign: dict[str, int] = {}
+        #: (topic) -> who is on it now (``TwinNode.topic_view``), asked by each topic's :class:`SampleSequence`
+        self.trust: Callable[[str], GraphView] | None = None
 
     def foreign(self, topic: str, publisher: Mapping, present_now: bool) -> None:
         """A foreign publisher of ``topic`` appeared or left (``publisher``: at least ``gid``);
@@ -77,6 +80,16 @@ class TopicRecorder:
             self.foreign_now.discard(topic)
         if topic in self.sequences:
             self.sequences[topic].suspect = present_now
+
+    def set_trust(self, trust: Callable[[str], GraphView]) -> None:
+        """Ask ``trust(topic)`` (``TwinNode.topic_view``) before a run's start, a jump or a restart is taken."""
+        self.trust = trust
+        for topic in self.sequences:
+            self._trust_sequence(topic)
+
+    def _trust_sequence(self, topic: str) -> None:
+        trust = self.trust
+        self.sequences[topic].trust = None if trust is None else (lambda: trust(topic))
 
     def add_topic(self, topic: str, msg_type: str, qos_profiles: list[dict] | None = None,
                   publishers: list[dict] | None = None) -> None:
@@ -93,6 +106,7 @@ class TopicRecorder:
             # a foreign publisher seen before the topic's first message (its channel opens with it, maybe
             # the attacker's own): no jump or restart is taken on its word from the start
             self.sequences[topic].suspect = topic in self.foreign_now
+            self._trust_sequence(topic)
         if self.writer is not None:
             extra = {PUBLISHERS_KEY: json.dumps(publishers, separators=(",", ":"))} if publishers is not None else None
             self.writer.add_topic(topic, msg_type, qos_profiles, extra_metadata=extra)

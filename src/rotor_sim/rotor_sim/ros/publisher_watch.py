@@ -81,6 +81,21 @@ class Change:
         return f"{verb} {self.publisher.describe()}"
 
 
+@dataclass(frozen=True)
+class GraphView:
+    """Who publishes one topic now (:meth:`rotor_sim.ros.twin_node.TwinNode.topic_view`): an expected
+    node, a foreign one, a writer the graph does not describe yet (or more writers than it lists)."""
+
+    expected: bool
+    foreign: bool
+    pending: bool
+
+    @property
+    def foreign_alone(self) -> bool:
+        """Only foreign publishers: what arrives is not the expected node's."""
+        return self.foreign and not (self.expected or self.pending)
+
+
 @dataclass
 class _Topic:
     expected: frozenset[str]

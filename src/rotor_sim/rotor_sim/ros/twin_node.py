@@ -30,7 +30,7 @@ from rotor_sim.ros.parameters import (
     on_set_validator,
     refuse_unknown,
 )
-from rotor_sim.ros.publisher_watch import Change, PublisherWatch, gid_hex
+from rotor_sim.ros.publisher_watch import Change, GraphView, PublisherWatch, gid_hex
 
 #: a publisher count that differs from the last poll's polls the graph afresh, at most this often (s)
 FRESH_POLL_S = 0.05
@@ -139,6 +139,16 @@ class TwinNode(Node):
         if w.pending(topic):  # a writer whose node is not described yet: an attacker's first messages come so
             return "pending_publisher", f"{topic}: a publisher whose node the graph does not describe yet"
         return None
+
+    def topic_view(self, topic: str) -> GraphView:
+        """Who is on ``topic`` now, as fresh as :meth:`foreign_input` makes it: for a decision no
+        message can be attributed for (a recorder taking a run's first samples, a jump, a restart).
+        A message that came while the graph lists nobody is a writer not described yet (pending)."""
+        why = self.foreign_input(topic)
+        w = self.publisher_watch
+        expected, foreign = w.expected_present(topic), w.foreign_present(topic)
+        pending = (why is not None and why[0] == "pending_publisher") or w.pending(topic) or not (expected or foreign)
+        return GraphView(expected, foreign, pending)
 
     def publish_publishers(self, changes: list[Change] = ()) -> None:
         """The ``<node>: publishers`` status: ERROR while a foreign publisher is present, else OK."""
