@@ -23,19 +23,12 @@ printed before and after each run: the machine is shared.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import signal
-import subprocess
 import sys
 import tempfile
-import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-
-DASK = Path(sys.executable).with_name("dask")
 
 
 def parse_args(argv=None):
@@ -49,54 +42,6 @@ def parse_args(argv=None):
         help="comma-separated runs among serial, local, dask1, dask2 (default all)",
     )
     return ap.parse_args(argv)
-
-
-def _popen(args, log):
-    return subprocess.Popen([str(DASK), *args], stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-@contextmanager
-def dask_cluster(n_workers: int, tmp: Path):
-    """The address of a fresh scheduler with ``n_workers`` single-thread workers on 127.0.0.1."""
-    sf = tmp / f"scheduler-{n_workers}.json"
-    log = open(tmp / f"cluster-{n_workers}.log", "w")  # noqa: SIM115 (closed below)
-    procs = [
-        _popen(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", str(sf)], log)
-    ]
-    try:
-        end = time.monotonic() + 60
-        while not sf.is_file() and time.monotonic() < end:
-            time.sleep(0.2)
-        address = json.loads(sf.read_text())["address"]
-        for i in range(n_workers):
-            procs.append(
-                _popen(
-                    [
-                        "worker",
-                        address,
-                        "--host",
-                        "127.0.0.1",
-                        "--nthreads",
-                        "1",
-                        "--no-dashboard",
-                        "--local-directory",
-                        str(tmp / f"w{n_workers}-{i}"),
-                    ],
-                    log,
-                )
-            )
-        yield address
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
-        log.close()
 
 
 def one_run(spec, make_executor):
@@ -115,6 +60,7 @@ def main(argv=None) -> int:
     a = parse_args(argv)
     from rotor_monitor.sweeps.map_cluster import DaskCluster, InProcess, LocalPool
     from rotor_monitor.sweeps.regime_map import axis_values, make_spec
+    from rotor_monitor.testing.dask_cluster import local_dask_cluster
     from rotor_sim.model.presets import preset
 
     spec = make_spec(
@@ -140,7 +86,7 @@ def main(argv=None) -> int:
             elif run in ("dask1", "dask2"):
                 n = int(run[-1])
                 label = f"Dask, {n} worker{'s' if n > 1 else ''} on 127.0.0.1"
-                with dask_cluster(n, tmp) as address:
+                with local_dask_cluster(n, tmp / f"cluster-{n}") as address:
                     res, st, name, l0, l1 = one_run(spec, lambda: DaskCluster(address, n, timeout=60))  # noqa: B023
             else:
                 raise SystemExit(f"--runs: unknown run {run!r}")

@@ -6,19 +6,11 @@ pool's and the workers' processes is most of it), so marked slow."""
 
 from __future__ import annotations
 
-import json
-import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import numpy as np
 import pytest
 from rotor_monitor.cli.main import main
+from rotor_monitor.testing.dask_cluster import DASK, local_dask_cluster
 
-DASK = Path(sys.executable).with_name("dask")
 GRID = [
     "--preset",
     "off",
@@ -41,70 +33,13 @@ GRID = [
 ]
 
 
-def _start(args: list[str], log: Path) -> subprocess.Popen:
-    with open(log, "w") as fh:  # its own session: the nanny and its worker are killed as a group
-        return subprocess.Popen([str(DASK), *args], stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    for p in procs:
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGTERM)
-    for p in procs:
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait(timeout=5)
-
-
-def _address(scheduler_file: Path, proc: subprocess.Popen, timeout: float = 30.0) -> str:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        assert proc.poll() is None, "dask scheduler exited"
-        try:
-            return json.loads(scheduler_file.read_text())["address"]
-        except (OSError, ValueError, KeyError):
-            time.sleep(0.2)
-    raise AssertionError("dask scheduler wrote no address")
-
-
 @pytest.fixture
 def cluster(tmp_path):
     """``tcp://127.0.0.1:PORT`` of a scheduler with two single-thread workers."""
     if not DASK.is_file():
         pytest.fail(f"{DASK} missing: pip install -r requirements.txt")
-    sf = tmp_path / "scheduler.json"
-    procs = [
-        _start(
-            ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", str(sf)],
-            tmp_path / "scheduler.log",
-        )
-    ]
-    try:
-        address = _address(sf, procs[0])
-        for i in (1, 2):
-            procs.append(
-                _start(
-                    [
-                        "worker",
-                        address,
-                        "--host",
-                        "127.0.0.1",
-                        "--nthreads",
-                        "1",
-                        "--no-dashboard",
-                        "--name",
-                        f"w{i}",
-                        "--local-directory",
-                        str(tmp_path / f"w{i}"),
-                    ],
-                    tmp_path / f"worker{i}.log",
-                )
-            )
+    with local_dask_cluster(2, tmp_path / "cluster", timeout=30.0) as address:
         yield address
-    finally:
-        _stop(procs)
 
 
 @pytest.mark.slow

@@ -29,6 +29,7 @@ from rotor_sim.ros.topics import (
     MOTION,
     PER_SAMPLE_TOPICS,
     POINCARE,
+    REPLAY_NODE,
     SHAFT,
     TOPICS,
     VELOCITY,
@@ -158,7 +159,7 @@ class MonitorNode(TwinNode):
             self.outputs.create_subscription(JointState, SHAFT, self.on_shaft, qos)
         self.create_timer(0.1, self.input.check)
         ctrl = names(self.opt["expected_controllers"])
-        self.watch_publishers({t: (*TOPICS[t].publishers, *(ctrl if t == COIL_CURRENTS else ()))
+        self.watch_publishers({t: (*TOPICS[t].publishers, REPLAY_NODE, *(ctrl if t == COIL_CURRENTS else ()))
                                for t in sorted(PER_SAMPLE_TOPICS)}, self.pub_diag, on_change=self.foreign_changed)
         self.stamps.trust = lambda: self.topic_view(DISPLACEMENT)  # no stream before the simulator's is the run
         if self.outputs.recorder is not None:

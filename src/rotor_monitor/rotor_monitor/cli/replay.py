@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from rotor_sim.model.params import ParameterError
-from rotor_sim.ros.topics import CLOCK, MONITOR_TOPICS
+from rotor_sim.ros.topics import CLOCK, MONITOR_TOPICS, REPLAY_NODE
 
 from rotor_monitor.cli.common import require_positive, require_range
 from rotor_monitor.record.bag_recovery import read_messages, topic_types
@@ -92,7 +92,7 @@ def replay(bag: str | Path, rate: float = 1.0, topics: list[str] | None = None, 
     ctx = Context()
     kw = {"domain_id": domain_id} if domain_id is not None else {}
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO, **kw)
-    node = rclpy.create_node("rotor_twin_replay", context=ctx)
+    node = rclpy.create_node(REPLAY_NODE, context=ctx)
     qos = QoSProfile(depth=qos_depth, reliability=ReliabilityPolicy.RELIABLE)
     pubs = {t: node.create_publisher(msg_class(ty), t, qos) for t, ty in selected.items()}
     synth_clock = CLOCK not in topic_types(bag)

@@ -3,7 +3,8 @@
 ``twin(...)`` runs ``rotor-twin run`` as a context manager on a fresh ROS domain and hands back a
 :class:`TwinResult`; :class:`RosSession` (the ``ros_domain`` fixture), :class:`Nodes` and
 :class:`TopicListener` start the twin's nodes one by one and listen to them; ``fresh_domain_id``
-and ``ros_env`` give a process a domain of its own with discovery on localhost only.  The pytest
+and ``ros_env`` give a process a domain of its own with discovery on localhost only;
+``local_dask_cluster`` starts a throw-away Dask scheduler and workers for ``rotor-twin map --scheduler``.  The pytest
 fixtures ``twin_factory`` and ``ros_domain`` come from :mod:`rotor_monitor.testing.pytest_plugin`,
 registered as the ``rotor_twin`` pytest plugin.  Nothing here imports rclpy until a listener is made.
 """
@@ -19,6 +20,7 @@ _API = {  # module: the public names it holds
     "rotor_monitor.testing.node_processes": ("Nodes", "CONTROLLER", "MONITOR", "SIM"),
     "rotor_monitor.testing.listener": ("TopicListener",),
     "rotor_monitor.testing.ros_domain": ("fresh_domain_id", "release_domain", "ros_env", "NoFreeDomain"),
+    "rotor_monitor.testing.dask_cluster": ("local_dask_cluster",),
 }
 __all__ = sorted(name for names in _API.values() for name in names)
 

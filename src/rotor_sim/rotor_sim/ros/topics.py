@@ -40,6 +40,9 @@ MOTION = "/monitor/motion"
 POINCARE = "/monitor/poincare"
 
 _SIM, _CTRL, _MON = "rotor_sim", "rotor_controller", "rotor_monitor"
+#: ``rotor-twin replay``'s node: the twin's own samples from a bag, which the monitor accepts on every
+#: topic it watches (it may be the only publisher of a run the monitor records)
+REPLAY_NODE = "rotor_twin_replay"
 
 #: Every topic of the twin, in the order the simulator publishes a sample, then the answer.  The
 #: subscribers include the monitor where it only records the topic (its default record_topics).
