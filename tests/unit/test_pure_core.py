@@ -13,7 +13,8 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[2] / "src"
 #: the nodes and what only they import, at the top of their packages
-NODE_MODULES = {"sim_node", "sim_options", "controller_node", "fault_relay", "monitor_node", "ros_tap"}
+NODE_MODULES = {"sim_node", "sim_options", "controller_node", "fault_relay", "monitor_node", "monitor_options",
+                "ros_tap"}
 
 
 def _core() -> list[str]:
