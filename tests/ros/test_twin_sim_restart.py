@@ -164,7 +164,7 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     # recorder then sets those first few aside (a restart is confirmed by samples in order, so that
     # replayed old stamps never start a phantom run; docs/RECORDING.md), counted by reason, never lost
     aside = sum(n for r, n in counted.get("unindexed", {}).items() if r.startswith("unconfirmed_"))
-    assert aside <= 4 * CONFIRM, counted
+    assert aside <= 4 * CONFIRM, counted.get("unindexed")
     assert counted["unique_samples"] + aside == len(set(stamps[:back[0]])) + len(set(stamps[back[0]:])), counted
     assert counted["unique_samples"] + counted["duplicates"] + aside == len(stamps), counted
     # the run summary: both runs, their simulated times added (the samples are the bag's, in its order)

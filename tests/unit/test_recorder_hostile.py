@@ -24,6 +24,7 @@ from support.bag_fixtures import read_with_rosbags
 from support.twin_bags import T0, T, cdr, sample_msgs
 
 N = 300  # clean samples per topic
+SAMPLES_SHORT = 201  # a 0.2 s lockstep run at 1 kHz
 C0 = TwinParams().amb.air_gap_m
 
 
@@ -281,7 +282,7 @@ def test_monitor_callbacks_refuse_without_raising_and_count_one_run_per_restart(
                            outputs=SimpleNamespace(displacement=lambda msg: None), publish_growth=lambda stamp: None,
                            get_logger=lambda: SimpleNamespace(info=logs.append, error=logs.append), first_values={},
                            spin=[], grade=GradeTracker(C0, 5.0))
-    for name in ("join", "take_displacement", "refused", "restart_windows", "on_displacement", "on_velocity",
+    for name in ("join", "take_displacement", "took", "refused", "restart_windows", "on_displacement", "on_velocity",
                  "on_shaft", "check_again"):
         setattr(node, name, MethodType(getattr(MonitorNode, name), node))
 
@@ -452,3 +453,27 @@ def test_beside_a_foreign_publisher_a_start_near_0_waits_for_the_simulator_and_a
     graph.state = "foreign"
     v = s.add(7 * T, 7)
     assert v.released == [(k, False, k) for k in range(8)] and (s.first_k, s.last_k, s.missing) == (0, 7, 0)
+
+
+def test_a_held_start_is_asked_about_again_without_a_next_sample(tmp_path):
+    """A 0.2 s lockstep run can end while the graph still has not described the simulator's writer:
+    the recorder's tick asks again, and at the end a start held only for that is taken (CI: a short
+    run's 201 samples all 'pending'); beside a foreign publisher it is not."""
+    for end_view, taken in (("expected", True), ("pending", True), ("foreign_pending", False)):
+        graph = Graph("pending")
+        rec = recorder(tmp_path / f"bag-{end_view}")
+        rec.set_trust(graph)
+        for k in range(SAMPLES_SHORT):
+            rec.on_message(DISPLACEMENT, stamped(DISPLACEMENT, k), T0 + k)
+        rec.tick()  # still pending: still held
+        assert rec.summary()["topics"][DISPLACEMENT]["unindexed"] == {"pending": SAMPLES_SHORT}
+        graph.state = end_view
+        if end_view == "expected":
+            rec.tick()  # described now: taken without another sample
+            assert rec.sequences[DISPLACEMENT].last_k == SAMPLES_SHORT - 1
+        rec.close()
+        e = rec.summary()["topics"][DISPLACEMENT]
+        if taken:
+            assert (e["first_k"], e["last_k"], e["missing"], e["unindexed"]) == (0, SAMPLES_SHORT - 1, 0, {}), e
+        else:
+            assert e["last_k"] is None and e["unindexed"] == {"start_while_foreign": SAMPLES_SHORT}, e

@@ -92,7 +92,7 @@ class MonitorNode(TwinNode):
             self.pub_motion = self.create_publisher(DiagnosticArray, MOTION, qos)
             self.pub_poincare = self.create_publisher(PointStamped, POINCARE, qos)
             self.outputs.create_subscription(JointState, SHAFT, self.on_shaft, qos)
-        self.create_timer(0.1, self.input.check)
+        self.create_timer(0.1, self.tick)
         ctrl = names(self.opt["expected_controllers"])
         self.watch_publishers({t: (*TOPICS[t].publishers, REPLAY_NODE, *(ctrl if t == COIL_CURRENTS else ()))
                                for t in sorted(PER_SAMPLE_TOPICS)}, self.pub_diag, on_change=self.foreign_changed)
@@ -120,6 +120,12 @@ class MonitorNode(TwinNode):
             return
         newest = self.stamps.last_k
         v = self.stamps.add(ns_from_stamp(msg.header.stamp), msg)
+        self.took(v, newest)
+        if v.refused == "replayed":
+            self.check_again(ns_from_stamp(msg.header.stamp) // self.period_ns, msg)
+
+    def took(self, v, newest: int | None = None) -> None:
+        """The samples a verdict of :class:`SampleSequence` released (after ``newest``, when a new run)."""
         if v.new_run:
             dropped = self.restart_windows()
             self.get_logger().info(f"simulated time went back from {newest * self.period_ns * 1e-9:.4f} s to "
@@ -132,8 +138,10 @@ class MonitorNode(TwinNode):
                 self.take_displacement(k, m)
             else:
                 self.check_again(k, m)
-        if v.refused == "replayed":
-            self.check_again(ns_from_stamp(msg.header.stamp) // self.period_ns, msg)
+
+    def tick(self) -> None:
+        self.input.check()
+        self.took(self.stamps.recheck())  # a held start: a short run may end before a next sample asks
 
     def check_again(self, k: int, msg: PointStamped) -> None:
         """A sample that came again: a resend has the values of the first; other values are a conflict."""
@@ -316,6 +324,7 @@ class MonitorNode(TwinNode):
         return [t for t in rec.short_of(last_k) if t in watch.topics and watch.expected_present(t)]
 
     def on_exit(self):
+        self.took(self.stamps.recheck(final=True))
         recording = self.outputs.close()  # finish the bag (summary, drops) and the .rrd
         if self.opt["summary_file"]:
             with open(self.opt["summary_file"], "w") as fh:

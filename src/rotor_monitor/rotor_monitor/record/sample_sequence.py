@@ -201,14 +201,12 @@ class SampleSequence:
         return self.trust is not None and self.trust().foreign
 
     def _start(self, stamp: int, k: int, payload) -> Verdict:
-        """A run's first samples, held while the graph describes no expected writer: taken once it
-        does; refused when a foreign writer is on and they begin past ``FREE_GAP`` (the simulator
-        starts at 0), when only foreign writers have been on for ``START_GRACE_S`` since they began,
-        or after ``MAX_START_HOLD_S``; then this sample on its own."""
-        c, view = self._cand, self.trust()
-        beyond = c.held[0][0] > FREE_GAP
-        alone_too_long = view.foreign_alone and self.clock() - c.since > START_GRACE_S
-        if not (view.expected or alone_too_long or (view.foreign and beyond) or len(c.held) >= self.max_start_hold):
+        """A run's first samples, held while the graph describes no expected writer (:meth:`_settle`);
+        while they are held, this one joins them in order, or is refused; once settled, on its own."""
+        view = self.trust()
+        out = self._settle(view)
+        if out is None:
+            c = self._cand
             if c.last < k <= c.last + FREE_GAP:
                 c.held.append((k, payload))
                 return Verdict(held=True)
@@ -219,17 +217,36 @@ class SampleSequence:
             reason = "start_while_foreign" if view.foreign and k > FREE_GAP else "unconfirmed_start"
             self.refuse(reason)
             return Verdict(refused=reason)
-        self._cand = None
-        if view.expected and not (view.foreign and beyond):
-            self.duplicates += c.dups
-            out = Verdict(released=[self._index(kk, p) for kk, p in c.held])
-        else:
-            self.refuse("start_while_foreign" if view.foreign else "unconfirmed_start", len(c.held) + c.dups)
-            out = Verdict()
         now = self.add(stamp, payload)
         out.released += now.released
         out.new_run, out.refused, out.held = now.new_run, now.refused, now.held
         return out
+
+    def _settle(self, view, final: bool = False) -> Verdict | None:
+        """The held start, taken once an expected writer is described (or, ``final``, when no foreign
+        one is on: the recording ends before the graph described the simulator); refused when a
+        foreign writer is on and it begins past ``FREE_GAP`` (the simulator starts at 0), when only
+        foreign writers have been on for ``START_GRACE_S`` since it began, or after
+        ``MAX_START_HOLD_S``; None: still held."""
+        c = self._cand
+        beyond = c.held[0][0] > FREE_GAP
+        take = (view.expected or (final and not view.foreign)) and not (view.foreign and beyond)
+        alone_too_long = view.foreign_alone and self.clock() - c.since > START_GRACE_S
+        if not (take or final or alone_too_long or (view.foreign and beyond) or len(c.held) >= self.max_start_hold):
+            return None
+        self._cand = None
+        if take:
+            self.duplicates += c.dups
+            return Verdict(released=[self._index(kk, p) for kk, p in c.held])
+        self.refuse("start_while_foreign" if view.foreign else "unconfirmed_start", len(c.held) + c.dups)
+        return Verdict()
+
+    def recheck(self, final: bool = False) -> Verdict:
+        """Ask the graph again about a held start (call it from a timer, and with ``final`` before the
+        summary): the samples it releases, if any.  A short run can end before a next sample would."""
+        if self._cand is None or self._cand.kind != "start" or self.trust is None:
+            return Verdict()
+        return self._settle(self.trust(), final) or Verdict(held=True)
 
     def _confirm(self) -> Verdict:
         c, self._cand = self._cand, None

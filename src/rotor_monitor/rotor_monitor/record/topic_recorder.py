@@ -132,10 +132,7 @@ class TopicRecorder:
             else:
                 v = seq.add(stamp)
                 indexable = v.refused not in INDEX_REFUSALS
-                fresh = [k for k, duplicate, _ in v.released if not duplicate]
-                self.indexed += len(fresh)
-                if fresh and self.writer is not None:  # only indexed samples move the bag's split clock
-                    self.writer.note_time(max(fresh) * self.period_ns)
+                self._took(v)
         if self.writer is not None:  # every message is kept; a stamp MCAP cannot hold is replaced there
             # publish time: a sample's stamp (simulated time k·T); the rest (/diagnostics, /monitor/*), which
             # several nodes stamp each at its own newest sample, the receive time: each topic stays in order
@@ -147,8 +144,20 @@ class TopicRecorder:
         """The per-sample topics whose newest indexed sample of the run is before ``last_k``."""
         return [t for t, seq in self.sequences.items() if seq.last_k is None or seq.last_k < last_k]
 
+    def _took(self, v) -> None:
+        fresh = [k for k, duplicate, _ in v.released if not duplicate]
+        self.indexed += len(fresh)
+        if fresh and self.writer is not None:  # only indexed samples move the bag's split clock
+            self.writer.note_time(max(fresh) * self.period_ns)
+
+    def recheck(self, final: bool = False) -> None:
+        """Each topic's held start asked about again (:meth:`SampleSequence.recheck`)."""
+        for seq in self.sequences.values():
+            self._took(seq.recheck(final))
+
     def tick(self) -> None:
-        """Call periodically: closes a chunk when the flush interval passed."""
+        """Call periodically: a held start asked about again; closes a chunk when the flush interval passed."""
+        self.recheck()
         if self.writer is not None:
             self.writer.maybe_flush()
 
@@ -203,6 +212,7 @@ class TopicRecorder:
                 + (f"; ending short of sample {s['newest_k']}: {', '.join(behind)}" if behind else ""))
 
     def close(self, extra: Mapping[str, str] | None = None) -> None:
+        self.recheck(final=True)
         if self.writer is not None and not self.writer.closed:
             custom = {"rotor_twin.recording": json.dumps(self.summary(), separators=(",", ":"))}
             custom.update(extra or {})
