@@ -60,6 +60,23 @@ def test_the_relay_is_foreign_unless_accepted_and_a_namespaced_name_matches_the_
     assert w.poll(COIL_CURRENTS, [("rogue", "/", "01.0f.dd")], 0.0)[0].kind == "appeared"  # another namespace
 
 
+def test_the_monitor_accepts_the_plants_and_controllers_its_options_name_and_a_replay():
+    """A plant of your own (expected_simulators) on the simulator's topics, a controller of your own on
+    the answers, rotor-twin replay on both; the plant is still foreign on the answers."""
+    from rotor_monitor.monitor_options import OPTIONS, expected_publishers
+
+    opt = {**{o.name: o.default for o in OPTIONS}, "expected_simulators": "my_plant", "expected_controllers": "mine"}
+    w = PublisherWatch(expected_publishers(opt))
+    plant, mine = ("my_plant", "/", "01.0f.dd"), ("mine", "/", "01.0f.ee")
+    replay = ("rotor_twin_replay", "/", "01.0f.ff")
+    assert w.poll(DISPLACEMENT, [plant, replay], 0.0) == [] and w.trusted(DISPLACEMENT)
+    assert w.poll(COIL_CURRENTS, [mine, replay], 0.0) == []
+    [c] = w.poll(COIL_CURRENTS, [mine, plant], 1.0)
+    assert (c.kind, c.publisher.node) == ("appeared", "my_plant")
+    default = PublisherWatch(expected_publishers({o.name: o.default for o in OPTIONS}))
+    assert [c.publisher.node for c in default.poll(DISPLACEMENT, [plant], 0.0)] == ["my_plant"]
+
+
 def test_a_controller_on_another_topic_is_foreign_there():
     w = watch()
     (c,) = w.poll(DISPLACEMENT, [("rotor_sim", "/", "1"), ("rotor_controller", "/", "2")], 0.0)

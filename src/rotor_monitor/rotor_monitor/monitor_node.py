@@ -19,18 +19,13 @@ from rotor_sim.model.params import ParameterError
 from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.messages import STATE_FRAME, diagnostic, ns_from_stamp, stamp_from_ns, stamp_is_time
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.publisher_watch import names
 from rotor_sim.ros.stamp_join import StampJoin
 from rotor_sim.ros.topics import (
-    COIL_CURRENTS,
     DIAGNOSTICS,
     DISPLACEMENT,
     MOTION,
-    PER_SAMPLE_TOPICS,
     POINCARE,
-    REPLAY_NODE,
     SHAFT,
-    TOPICS,
     VELOCITY,
     period_ns,
     qos_profile,
@@ -42,7 +37,7 @@ from rotor_monitor.live.growth_watch import GrowthWatch
 from rotor_monitor.live.live_classifier import ClassHistory, LiveClassifier
 from rotor_monitor.live.loop_summary import LoopSummary
 from rotor_monitor.live.run_grade import GradeTracker, ZoneLimits
-from rotor_monitor.monitor_options import OPTIONS
+from rotor_monitor.monitor_options import OPTIONS, expected_publishers
 from rotor_monitor.motion.window_vote import class_name
 from rotor_monitor.record.topic_recorder import SampleSequence, sample_index
 from rotor_monitor.ros_tap import Outputs
@@ -93,9 +88,7 @@ class MonitorNode(TwinNode):
             self.pub_poincare = self.create_publisher(PointStamped, POINCARE, qos)
             self.outputs.create_subscription(JointState, SHAFT, self.on_shaft, qos)
         self.create_timer(0.1, self.tick)
-        ctrl = names(self.opt["expected_controllers"])
-        self.watch_publishers({t: (*TOPICS[t].publishers, REPLAY_NODE, *(ctrl if t == COIL_CURRENTS else ()))
-                               for t in sorted(PER_SAMPLE_TOPICS)}, self.pub_diag, on_change=self.foreign_changed)
+        self.watch_publishers(expected_publishers(self.opt), self.pub_diag, on_change=self.foreign_changed)
         self.stamps.trust = lambda: self.topic_view(DISPLACEMENT)  # no stream before the simulator's is the run
         if self.outputs.recorder is not None:
             self.outputs.recorder.set_trust(self.topic_view)

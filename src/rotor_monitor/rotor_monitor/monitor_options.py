@@ -5,7 +5,8 @@ description and accepted range, one table (docs/PARAMETERS.md is generated from 
 from __future__ import annotations
 
 from rotor_sim.ros.parameters import Option, exit_flush_option, input_history_option, run_end_option
-from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, MOTION, POINCARE
+from rotor_sim.ros.publisher_watch import names
+from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, MOTION, PER_SAMPLE_TOPICS, POINCARE, REPLAY_NODE, TOPICS
 
 from rotor_monitor.record.topic_recorder import RECORDED_TOPICS
 from rotor_monitor.viz.modes import MODES as RERUN_MODES
@@ -63,6 +64,9 @@ OPTIONS = (
     Option("expected_controllers", "rotor_controller", "", f"node names (comma-separated) accepted as publishers of "
            f"{COIL_CURRENTS}, as the simulator's option; any other publisher of a per-sample topic than the "
            "topic table's is reported as foreign"),
+    Option("expected_simulators", "rotor_sim", "", "node names (comma-separated) accepted as publishers of the "
+           "simulator's per-sample topics (a plant of your own); a foreign publisher's samples are recorded, but "
+           "never start the run's index when it is alone (docs/RECORDING.md)"),
     Option("drain_s", 0.0, "s", "asked to stop (SIGINT/SIGTERM), keep taking the samples still queued for up to "
            "this long, until no new sample of the run came for drain_quiet_s, then close the bag: a monitor behind "
            "the loop (a lockstep run, a flood) records the run to its end (rotor-twin run: 30 when recording); "
@@ -72,3 +76,11 @@ OPTIONS = (
     Option("nice", 0, "1", "raise this process's nice value at start: the monitor only observes the loop, so "
            "the simulator and the controller keep the CPU they need (rotor-twin run: 10)", 0, 19),
 )
+
+
+def expected_publishers(opt) -> dict[str, tuple[str, ...]]:
+    """The node names the monitor accepts on each per-sample topic it watches: the topic table's,
+    ``rotor-twin replay``'s, and the options' controllers (on the answers) or simulators (the rest)."""
+    ctrl, sims = names(opt["expected_controllers"]), names(opt["expected_simulators"])
+    return {t: (*TOPICS[t].publishers, REPLAY_NODE, *(ctrl if t == COIL_CURRENTS else sims))
+            for t in sorted(PER_SAMPLE_TOPICS)}
