@@ -435,24 +435,43 @@ def test_the_simulator_not_described_yet_loses_none_of_its_first_samples():
     assert v.released == [(k, False, k) for k in range(6)] and (s.first_k, s.last_k, s.missing) == (0, 5, 0)
 
 
-def test_beside_a_foreign_publisher_a_start_near_0_waits_for_the_simulator_and_a_lone_stream_is_refused():
-    """A stream from near 0 while only an attacker is on the graph is held for START_GRACE_S, then
-    refused; the simulator's first samples, which may come a few milliseconds before its writer is
-    on the graph (CI: samples 0..6 of a lockstep run lost so), are held and taken once it is."""
+def test_beside_a_foreign_publisher_a_start_near_0_waits_for_the_simulator():
+    """An attacker alone sends the newest sample it saw, 0 before the run, again and again (CI:
+    wrong_shape's /rotor/shaft); the simulator's first samples join them, and may come a few
+    milliseconds before its writer is on the graph (CI: samples 0..9 lost once so): held, and
+    taken from 0 once the simulator is described."""
     now = [0.0]
     graph = Graph("foreign_alone")
     s = SampleSequence(T, clock=lambda: now[0])
     s.trust = graph
-    for k in range(1, 120):  # the attacker's, from 1, alone, 0.6 s
+    for _ in range(300):  # 1.5 s of the attacker's sample 0, alone
         now[0] += 0.005
-        s.add(k * T, "attacker")
-    assert s.last_k is None and s.unindexed["start_while_foreign"] > 0
-    assert all(s.add(k * T).refused == "start_while_foreign" for k in range(120, 140))  # past FREE_GAP: at once
-    sim = [s.add(k * T, k) for k in range(7)]  # the simulator's, before its writer is on the graph
-    assert all(v.held for v in sim)
+        s.add(0, "attacker")
+    assert s.last_k is None
+    sim = [s.add(k * T, k) for k in range(10)]  # the simulator's, before its writer is on the graph
+    assert all(v.held for v in sim[1:])  # (its 0: one more of the attacker's held 0, beyond the resends counted)
+    now[0] += 0.3
     graph.state = "foreign"
-    v = s.add(7 * T, 7)
-    assert v.released == [(k, False, k) for k in range(8)] and (s.first_k, s.last_k, s.missing) == (0, 7, 0)
+    v = s.add(10 * T, 10)
+    assert [k for k, _, _ in v.released] == list(range(11)) and (s.first_k, s.last_k, s.missing) == (0, 10, 0)
+
+
+def test_a_stream_in_order_from_near_0_long_before_the_simulator_is_not_its_run():
+    """An attacker alone streaming samples in order from 1 for 2 s is held (the graph cannot say it
+    is not the simulator's start), and refused once the simulator is described: its samples went on
+    in order long before; the simulator's next samples start the run."""
+    now = [0.0]
+    graph = Graph("foreign_alone")
+    s = SampleSequence(T, clock=lambda: now[0])
+    s.trust = graph
+    for k in range(1, 401):  # 2 s at 200 per second
+        now[0] += 0.005
+        assert s.add(k * T, "attacker").held
+    graph.state = "foreign"
+    v = s.add(3 * T, 3)  # the simulator's (its 0..2 went, out of the attacker's order)
+    assert s.unindexed["start_while_foreign"] == 400 and v.released == [(3, False, 3)]
+    assert all(s.add(k * T, k).released == [(k, False, k)] for k in range(4, 50))
+    assert s.add(401 * T, "attacker").refused == "jump_while_foreign"
 
 
 def test_a_held_start_is_asked_about_again_without_a_next_sample(tmp_path):
@@ -477,3 +496,23 @@ def test_a_held_start_is_asked_about_again_without_a_next_sample(tmp_path):
             assert (e["first_k"], e["last_k"], e["missing"], e["unindexed"]) == (0, SAMPLES_SHORT - 1, 0, {}), e
         else:
             assert e["last_k"] is None and e["unindexed"] == {"start_while_foreign": SAMPLES_SHORT}, e
+
+
+def test_a_stream_far_ahead_beside_the_expected_writer_waits_for_the_graph():
+    """CI: the controller on the graph, an attacker's answers stamped k = 581, 582, ... came first,
+    its node not described yet; confirmed as a jump, they were the run, and the controller's answer
+    0 a restart while foreign.  A run's first samples past FREE_GAP now wait for a graph with nobody
+    undescribed on it."""
+    graph = Graph("expected")
+    s = SampleSequence(T)
+    s.trust = graph
+    graph.state = "pending"  # the controller described, the attacker not yet
+    VIEWS["pending"] = GraphView(True, False, True)
+    try:
+        assert all(s.add(k * T).held for k in range(581, 581 + 2 * CONFIRM))
+        graph.state = "foreign"
+        assert s.add((581 + 2 * CONFIRM) * T).refused == "start_while_foreign"
+    finally:
+        VIEWS["pending"] = GraphView(False, False, True)
+    assert s.add(0).released == [(0, False, None)]
+    assert s.unindexed == {"start_while_foreign": 2 * CONFIRM + 1}

@@ -34,9 +34,10 @@ YOUNG_RUN = 4 * FREE_GAP
 #: (pending: the simulator's first moments, or an attacker's), are held at most this long; an
 #: undescribed writer is foreign after 5 s (``PublisherWatch.unknown_grace_s``)
 MAX_START_HOLD_S = 6.0
-#: ... and refused once only foreign writers have been on the graph this long (wall seconds) since the
-#: first: the simulator's first samples may come a few milliseconds before its writer is on the graph
-START_GRACE_S = 0.5
+#: ... and, beside a foreign writer, taken only if its samples began to go on in order at most this long
+#: (wall seconds) before the expected writer was described: the simulator's first samples come a few
+#: milliseconds before its writer is on the graph, and the graph is polled every 0.5 s
+START_GRACE_S = 1.5
 
 
 @dataclass
@@ -71,8 +72,9 @@ def sample_index(stamp: int, period_ns: int) -> tuple[int | None, str | None]:
 class _Candidate:
     """Samples held until ``CONFIRM`` of them in order show a new run (``restart``) or a jump ahead."""
 
-    def __init__(self, kind: str, k: int, payload, since: float = 0.0):
-        self.kind, self.held, self.dups, self.since = kind, [(k, payload)], 0, since
+    def __init__(self, kind: str, k: int, payload):
+        self.kind, self.held, self.dups = kind, [(k, payload)], 0
+        self.grew_at: float | None = None  # a start: when its samples first went on in order
 
     @property
     def last(self) -> int:
@@ -91,10 +93,9 @@ class SampleSequence:
     order first sets the held ones aside; while a foreign publisher is on the topic (``suspect``)
     no jump or restart is taken at all.  ``trust`` (a node's fresh view of the topic's publishers,
     a ``GraphView`` from ``TwinNode.topic_view``; None offline) is asked before a run's first
-    sample is taken, so a stream sent before the simulator's never becomes the run: while no
-    expected publisher is described the samples in order are held (up to ``MAX_START_HOLD_S``),
-    taken once one is, refused when they begin past ``FREE_GAP`` beside a foreign publisher (the
-    simulator starts at 0) or when only foreign publishers were on for ``START_GRACE_S``; and
+    sample is taken, so a stream sent before the simulator's never becomes the run: unless the
+    expected publisher is described and the sample is near 0, the samples in order are held until
+    the graph decides (:meth:`_settle`; :meth:`recheck` asks again without a sample); and
     before a jump or restart is held or confirmed (the graph between two polls).  An old sample
     seen before is a replay, set aside.
     Set-aside samples are counted by reason in ``unindexed`` and never change the bitmap, the run
@@ -158,11 +159,11 @@ class SampleSequence:
         last = self.last_k
         if last is None:
             view = self.trust() if self.trust is not None else None
-            if view is not None and not view.expected:  # the simulator's first moments, or not its samples
+            if view is not None and (k > FREE_GAP or not view.expected):
                 if view.foreign and k > FREE_GAP:  # beside a foreign writer only a start at 0 can be the run
                     self.refuse("start_while_foreign")
                     return Verdict(refused="start_while_foreign")
-                self._cand = _Candidate("start", k, payload, self.clock())
+                self._cand = _Candidate("start", k, payload)  # the graph decides (_settle)
                 return Verdict(held=True)
             if k <= FREE_GAP:
                 return Verdict(released=[self._index(k, payload)])
@@ -209,6 +210,8 @@ class SampleSequence:
             c = self._cand
             if c.last < k <= c.last + FREE_GAP:
                 c.held.append((k, payload))
+                if c.grew_at is None:
+                    c.grew_at = self.clock()
                 return Verdict(held=True)
             if k == c.last and c.dups < HELD_DUPLICATES:
                 c.dups += 1
@@ -223,22 +226,37 @@ class SampleSequence:
         return out
 
     def _settle(self, view, final: bool = False) -> Verdict | None:
-        """The held start, taken once an expected writer is described (or, ``final``, when no foreign
-        one is on: the recording ends before the graph described the simulator); refused when a
-        foreign writer is on and it begins past ``FREE_GAP`` (the simulator starts at 0), when only
-        foreign writers have been on for ``START_GRACE_S`` since it began, or after
-        ``MAX_START_HOLD_S``; None: still held."""
+        """The held start once the graph decides; None: still held.  Taken when an expected writer is
+        described, if it begins at k <= ``FREE_GAP`` (the simulator starts at 0; beside a foreign writer
+        only if its samples began to go on in order at most ``START_GRACE_S`` before: a stream from
+        near 0 sent long before the simulator is not its run), or later, with nobody else on the
+        graph, after ``CONFIRM`` samples in order (a monitor joining a running loop).  Refused beside a
+        foreign writer when it begins past ``FREE_GAP``, or after ``MAX_START_HOLD_S``.  ``final`` (the
+        recording ends first): taken unless a foreign writer is on."""
         c = self._cand
         beyond = c.held[0][0] > FREE_GAP
-        take = (view.expected or (final and not view.foreign)) and not (view.foreign and beyond)
-        alone_too_long = view.foreign_alone and self.clock() - c.since > START_GRACE_S
-        if not (take or final or alone_too_long or (view.foreign and beyond) or len(c.held) >= self.max_start_hold):
-            return None
-        self._cand = None
-        if take:
-            self.duplicates += c.dups
-            return Verdict(released=[self._index(kk, p) for kk, p in c.held])
-        self.refuse("start_while_foreign" if view.foreign else "unconfirmed_start", len(c.held) + c.dups)
+        if view.foreign and beyond:
+            return self._drop_start("start_while_foreign")
+        if view.expected and not beyond:
+            if view.foreign and c.grew_at is not None and self.clock() - c.grew_at > START_GRACE_S:
+                return self._drop_start("start_while_foreign")
+            return self._take_start()
+        if view.expected and not view.pending and len(c.held) >= CONFIRM:
+            return self._take_start()
+        if final:
+            return self._drop_start("start_while_foreign") if view.foreign else self._take_start()
+        if len(c.held) >= self.max_start_hold:
+            return self._drop_start("unconfirmed_start")
+        return None
+
+    def _take_start(self) -> Verdict:
+        c, self._cand = self._cand, None
+        self.duplicates += c.dups
+        return Verdict(released=[self._index(k, p) for k, p in c.held])
+
+    def _drop_start(self, reason: str) -> Verdict:
+        c, self._cand = self._cand, None
+        self.refuse(reason, len(c.held) + c.dups)
         return Verdict()
 
     def recheck(self, final: bool = False) -> Verdict:
