@@ -358,7 +358,7 @@ def test_a_foreign_publisher_seen_before_the_first_message_makes_the_sequence_su
 
 VIEWS = {"expected": GraphView(True, False, False), "pending": GraphView(False, False, True),
          "foreign": GraphView(True, True, False), "foreign_alone": GraphView(False, True, False),
-         "foreign_pending": GraphView(False, True, True)}
+         "foreign_pending": GraphView(False, True, True), "expected_pending": GraphView(True, False, True)}
 
 
 class Graph:
@@ -506,13 +506,9 @@ def test_a_stream_far_ahead_beside_the_expected_writer_waits_for_the_graph():
     graph = Graph("expected")
     s = SampleSequence(T)
     s.trust = graph
-    graph.state = "pending"  # the controller described, the attacker not yet
-    VIEWS["pending"] = GraphView(True, False, True)
-    try:
-        assert all(s.add(k * T).held for k in range(581, 581 + 2 * CONFIRM))
-        graph.state = "foreign"
-        assert s.add((581 + 2 * CONFIRM) * T).refused == "start_while_foreign"
-    finally:
-        VIEWS["pending"] = GraphView(False, False, True)
+    graph.state = "expected_pending"  # the controller described, the attacker not yet
+    assert all(s.add(k * T).held for k in range(581, 581 + 2 * CONFIRM))
+    graph.state = "foreign"
+    assert s.add((581 + 2 * CONFIRM) * T).refused == "start_while_foreign"
     assert s.add(0).released == [(0, False, None)]
     assert s.unindexed == {"start_while_foreign": 2 * CONFIRM + 1}

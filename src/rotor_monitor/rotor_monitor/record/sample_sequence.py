@@ -30,9 +30,9 @@ WINDOW_BYTES = 1 << 17
 #: forged stamps a few tens of periods ahead can come before the simulator's first ones (a restart
 #: this soon after a start is not a case: the simulator runs for longer than 64 ms)
 YOUNG_RUN = 4 * FREE_GAP
-#: a run's first samples, while the graph describes no expected writer but one it does not know yet
-#: (pending: the simulator's first moments, or an attacker's), are held at most this long; an
-#: undescribed writer is foreign after 5 s (``PublisherWatch.unknown_grace_s``)
+#: a run's first samples, held until the graph says whose they are (the simulator's first moments, a
+#: monitor joining a running loop, or an attacker's), are held at most this long; an undescribed
+#: writer is foreign after 5 s (``PublisherWatch.unknown_grace_s``)
 MAX_START_HOLD_S = 6.0
 #: ... and, beside a foreign writer, taken only if its samples began to go on in order at most this long
 #: (wall seconds) before the expected writer was described: the simulator's first samples come a few

@@ -90,11 +90,6 @@ class GraphView:
     foreign: bool
     pending: bool
 
-    @property
-    def foreign_alone(self) -> bool:
-        """Only foreign publishers: what arrives is not the expected node's."""
-        return self.foreign and not (self.expected or self.pending)
-
 
 @dataclass
 class _Topic:
