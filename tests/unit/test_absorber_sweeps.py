@@ -9,8 +9,8 @@
     absorber off it is the 4-state kernel bit for bit through a rub, with a tiny absorber it differs by
     O(m_a/m), and on a conservative rubbing rotor it keeps the energy to RK4's order where plain steps lose
     it at every crossing;
-(d) the SI axes (``amb.air_gap_m``, ``absorber.*``) of a sweep and a map, the presets, and the paths that
-    integrate the disk alone refusing an absorber.
+(d) the SI axes (``amb.air_gap_m``, ``absorber.*``) of a sweep and a map, the presets, and the dense paths
+    (orbit, waterfall, the window classes, the continuous run-up) on the eight states.
 """
 
 from __future__ import annotations
@@ -20,16 +20,18 @@ import math
 import numpy as np
 import pytest
 from rotor_controller.law.pd_law import law_vector, pd_currents
-from rotor_controller.offline.absorber_loop import simulate_absorber
-from rotor_controller.offline.closed_loop import batch_poincare, poincare_phases, rk4_pd
+from rotor_controller.offline.absorber_loop import batch_poincare_absorber, simulate_absorber
+from rotor_controller.offline.closed_loop import AbsorberTrajectory, batch_poincare, poincare_phases, rk4_pd
 from rotor_monitor.cli.main import main
 from rotor_monitor.sweeps import absorber_labels as abl
 from rotor_monitor.sweeps import reference_labels as rl
 from rotor_monitor.sweeps.bifurcation import group_name, point_at, sweep
 from rotor_monitor.sweeps.dense_orbit import dense_orbit
+from rotor_monitor.sweeps.orbit_data import settle
 from rotor_monitor.sweeps.regime_map import axis_values, compute_batch, make_spec
 from rotor_monitor.sweeps.scaling import state_scale
 from rotor_monitor.sweeps.waterfall_sources import sweep_waterfall
+from rotor_monitor.sweeps.window_classes import window_class
 from rotor_sim.analysis import absorber_linear as al
 from rotor_sim.model.groups import natural_frequency
 from rotor_sim.model.params import ParameterError, TwinParams
@@ -239,14 +241,41 @@ def test_the_absorber_presets_show_what_they_say():
     assert nes.name == "quasi-periodic" and nes.rub and nes.contact_fraction > 0.3
 
 
-def test_the_paths_that_integrate_the_disk_alone_refuse_an_absorber(tmp_path, capsys):
+def test_the_dense_paths_carry_the_absorber(tmp_path, capsys):
+    """orbit, waterfall and the window classes step the eight states: the dense record of the tuned point is
+    its reference label's orbit (periodic-1, no rub, peak r/c0 0.748), not the chaotic rub of the disk alone."""
     p = preset("off_chaos_tmd")
-    with pytest.raises(ParameterError, match="^absorber.kind: a dense orbit"):
-        dense_orbit(p, np.zeros(4), 1)
-    with pytest.raises(ParameterError, match="^absorber.kind: rotor-twin waterfall"):
-        sweep_waterfall("amb.air_gap_m", [3e-4, 4e-4], p)
-    assert main(["bifurcation", "--preset", "off_chaos_tmd", "--param", "amb.air_gap_m", "--range", "2e-4", "4e-4",
-                 "--points", "2", "--classes", "window", "--out", str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("rotor-twin: error: absorber.kind: --classes window") and err.count("\n") == 1
-    assert main(["orbit", "--preset", "off_chaos_tmd", "--out", str(tmp_path / "o.png")]) == 2
+    s0 = settle(p, None, 500)
+    assert s0.shape == (8,)
+    _, st = dense_orbit(p, s0, 20)
+    assert st.shape == (2000, 8)
+    # its section samples are the batch kernel's Poincaré points (one 8-state kernel; the phase of a step is
+    # summed in another order, so to rounding, far below the orbit's 0.75 c0)
+    sec, _ = batch_poincare_absorber([p], 20, 400, s0[None], p.numerics.poincare_phase_rad)
+    np.testing.assert_allclose(st[99::100] / np.tile(state_scale(p), 2), sec[0] / np.tile(state_scale(p), 2),
+                               rtol=0, atol=1e-9)
+    rho = np.hypot(st[:, 0], st[:, 1]) / p.amb.air_gap_m
+    assert rho.max() == pytest.approx(0.748, abs=0.003) and rho.max() < 1.0
+    assert abl.reference_label(p, s0, n_transient=0, n_record=200, n_dense=20).name == "periodic-1"
+    assert window_class(p, s0) == "periodic-1"
+    assert window_class(preset("off_chaos"), settle(preset("off_chaos"), None, 500)) == "chaotic"
+    wf = sweep_waterfall("amb.air_gap_m", [5e-4], p, n_transient=200, n_record=60, n_rev=16)
+    assert wf.classes == ["periodic-1"]
+    assert wf.freq[np.nanargmax(wf.amplitude_m[0])] == pytest.approx(1.0)  # the 1X whirl of a periodic-1 orbit
+    assert main(["orbit", "--preset", "off_chaos_tmd", "--transient", "100", "--revs", "20", "--record", "50",
+                 "--out", str(tmp_path / "o.png")]) == 0
+    assert (tmp_path / "o.png").stat().st_size > 0 and "reference label" in capsys.readouterr().out
+
+
+def test_the_continuous_run_up_carries_the_absorber():
+    """simulate --law continuous --run-up steps the eight states on the simulator's ramped shaft."""
+    from rotor_monitor.cli import simulate
+
+    p = preset("off_chaos_tmd")
+    n = 400
+    tr = simulate.trajectory(p, n, "continuous", 0.1)
+    ref = simulate.trajectory(p, n, "sampled", 0.1)
+    assert isinstance(tr, AbsorberTrajectory) and tr.absorber.shape == (n + 1, 4)
+    assert np.array_equal(tr.omega, ref.omega) and np.array_equal(tr.absorber[0], tr.state[0])
+    rel = np.hypot(*(tr.absorber[:, :2] - tr.state[:, :2]).T)
+    assert np.all(np.isfinite(rel)) and rel.max() > 0.0  # the absorber swings on the disk

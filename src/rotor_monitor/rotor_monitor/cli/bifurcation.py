@@ -83,10 +83,6 @@ def run(args: argparse.Namespace) -> int:
     label = run_label(args)
     from rotor_monitor.sweeps import figures as plots  # matplotlib: only when drawing
     from rotor_monitor.sweeps import window_classes
-    from rotor_monitor.sweeps.dense_orbit import require_disk_only
-
-    if args.classes == "window":
-        require_disk_only(p, "--classes window")  # refused before the sweep, not after it
 
     out = out_dir(args.out)  # created before the sweep, not refused after it
     t0 = time.time()

@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError("rotor.spin_speed_rad_s: an orbit figure needs a turning shaft")
     z0 = parse_state(args.state)
     from rotor_monitor.sweeps import figures as plots  # matplotlib and the integrators: only when drawing
+    from rotor_monitor.sweeps.absorber_labels import reference_label
     from rotor_monitor.sweeps.orbit_data import orbit_data, settle, warm_up
-    from rotor_monitor.sweeps.reference_labels import reference_label
     from rotor_monitor.sweeps.scaling import to_si
 
     s0 = None if z0 is None else to_si(z0, p)

@@ -54,16 +54,17 @@ def trajectory(p: TwinParams, n_periods: int, law: str = "sampled", run_up_s: fl
     (``closed_loop.rk4_pd``) on the same ramped shaft.
     """
     from rotor_controller.law.pd_law import law_vector, pole_currents
-    from rotor_controller.offline.closed_loop import rk4_pd, simulate_continuous, simulate_sampled
+    from rotor_controller.offline.closed_loop import (
+        AbsorberTrajectory,
+        rk4_pd,
+        rk4_pd_absorber,
+        simulate_continuous,
+        simulate_sampled,
+    )
     from rotor_sim.engine.sim_engine import SimEngine
 
     if run_up_s <= 0:
         return (simulate_sampled if law == "sampled" else simulate_continuous)(p, n_periods=n_periods)
-    if law == "continuous" and p.absorber.kind != "none":
-        from rotor_sim.model.params import ParameterError
-
-        raise ParameterError(f"--law continuous with --run-up: not with an absorber (absorber.kind "
-                             f"{p.absorber.kind}); use --law sampled, or --run-up 0")
     G = law_vector(p)
     speed = p.rotor.spin_speed_rad_s
     eng = SimEngine(p, omega0=0.0, unbounded_rho=math.inf)  # offline: integrated on however far it goes
@@ -73,6 +74,10 @@ def trajectory(p: TwinParams, n_periods: int, law: str = "sampled", run_up_s: fl
     phase, omega = np.empty(n_periods + 1), np.empty(n_periods + 1)
     currents = np.full((n_periods + 1, 4), np.nan)
     state[0] = eng.state
+    fitted = eng.absorber_state is not None
+    absorber = np.empty((n_periods + 1, 4)) if fitted else None
+    if fitted:
+        absorber[0] = eng.absorber_state
     for k in range(n_periods):
         phase[k], omega[k] = sh.phase, sh.omega
         if law == "sampled":
@@ -80,12 +85,21 @@ def trajectory(p: TwinParams, n_periods: int, law: str = "sampled", run_up_s: fl
             eng.tick(currents[k])
         else:
             currents[k] = pole_currents(eng.state, G)
-            rk4_pd(eng.state, G, sh.phase, sh.omega, sh.omega_dot(), eng.h, eng.n_sub, eng.P)
+            if fitted:  # the 8-state kernel of the continuous law on the engine's loaded plant
+                rk4_pd_absorber(eng.state, eng.absorber_state, G, sh.phase, sh.omega, sh.omega_dot(), eng.h,
+                                eng.n_sub, eng.P, eng.A)
+            else:
+                rk4_pd(eng.state, G, sh.phase, sh.omega, sh.omega_dot(), eng.h, eng.n_sub, eng.P)
             sh.advance()
         state[k + 1] = eng.state
+        if fitted:
+            absorber[k + 1] = eng.absorber_state
     phase[n_periods], omega[n_periods] = sh.phase, sh.omega
-    return Trajectory(t=np.arange(n_periods + 1) * p.control_period_s, state=state, phase=phase, omega=omega,
-                      currents=currents, air_gap_m=p.amb.air_gap_m)
+    t = np.arange(n_periods + 1) * p.control_period_s
+    if fitted:
+        return AbsorberTrajectory(t=t, state=state, phase=phase, omega=omega, currents=currents,
+                                  air_gap_m=p.amb.air_gap_m, absorber=absorber)
+    return Trajectory(t=t, state=state, phase=phase, omega=omega, currents=currents, air_gap_m=p.amb.air_gap_m)
 
 
 def summary(p: TwinParams, duration_s: float, law: str, run_up_s: float = 0.0) -> dict:

@@ -16,9 +16,11 @@ import math
 
 import numpy as np
 from rotor_controller.law.pd_law import law_vector
-from rotor_controller.offline.closed_loop import batch_inputs, poincare_phases, rk4_pd
+from rotor_controller.offline.closed_loop import batch_inputs, poincare_phases, rk4_pd, rk4_pd_absorber
 from rotor_sim.jit import njit, prange
 from rotor_sim.model.params import ParameterError, TwinParams
+from rotor_sim.physics.absorber_force import absorber_vector
+from rotor_sim.physics.absorber_integrator import absorber_at_rest, loaded_plant
 from rotor_sim.physics.integrators import as_state
 from rotor_sim.physics.plant import P_C0, P_XIX, P_XIY, pack_plant
 
@@ -37,10 +39,26 @@ def chunks(n_rev: int, progress=None, size: int = CHUNK_REV):
 
 def require_disk_only(p: TwinParams, what: str) -> None:
     """Refuse a point with an absorber (MODEL.md §5.3) in ``what``, which integrates the disk's four states
-    only and would ignore it; the reference labels (``rotor-twin bifurcation``, ``map``) carry it."""
+    only and would ignore it."""
     if p.absorber.kind != "none":
         raise ParameterError(f"absorber.kind: {what} integrates the disk alone and would ignore the "
-                             f"{p.absorber.kind}; rotor-twin bifurcation (reference classes) and map carry it")
+                             f"{p.absorber.kind}; use its eight-state form")
+
+
+def state_width(p: TwinParams) -> int:
+    """The number of states of ``p``'s trajectory: 4 (the disk), 8 with an absorber (the disk, then the absorber)."""
+    return 4 if p.absorber.kind == "none" else 8
+
+
+def start_state(p: TwinParams, state0) -> np.ndarray:
+    """``state0`` (SI) as a start state of ``p``'s width: 4 values given to a point with an absorber put the
+    absorber at the disk's place, moving with it (its static rest relative to the disk)."""
+    s = np.asarray(state0, dtype=np.float64).ravel()
+    if state_width(p) == 8 and s.size == 4:
+        s = np.concatenate([s, absorber_at_rest(s)])
+    if s.size != state_width(p):
+        raise ValueError(f"state0: expected {state_width(p)} values, got {s.size}")
+    return s.copy()
 
 
 @njit
@@ -57,6 +75,25 @@ def _dense(state, G, phi0, omega, steps_per_rev, stride, n_rev, P, out):
             out[k, 2] = state[2]
             out[k, 3] = state[3]
             k += 1
+
+
+@njit
+def _dense8(state, G, phi0, omega, steps_per_rev, stride, n_rev, P, A, out):
+    """:func:`_dense` on the eight states (the disk, then the absorber), advanced in place."""
+    h = 2.0 * math.pi / (omega * steps_per_rev)
+    per_rev = steps_per_rev // stride
+    s = state[:4].copy()
+    sa = state[4:].copy()
+    k = 0
+    for _ in range(n_rev):
+        for j in range(per_rev):
+            phi = phi0 + 2.0 * math.pi * (j * stride) / steps_per_rev
+            rk4_pd_absorber(s, sa, G, phi, omega, 0.0, h, stride, P, A)
+            out[k, :4] = s
+            out[k, 4:] = sa
+            k += 1
+    state[:4] = s
+    state[4:] = sa
 
 
 @njit(parallel=True)
@@ -94,23 +131,29 @@ def dense_orbit(p: TwinParams, state0, n_rev: int, steps_per_rev: int = 400, sam
     revolution (must divide ``steps_per_rev``).
 
     Returns ``(t, states)``: t (n,) in s after the start (first sample one stride in), states
-    (n, 4) SI.  ``states[samples_per_rev - 1 :: samples_per_rev]`` are the Poincaré points.
+    (n, 4) SI, or (n, 8) with an absorber (the disk, then the absorber; ``state0`` of 4 values puts the
+    absorber at the disk's place).  ``states[samples_per_rev - 1 :: samples_per_rev]`` are the Poincaré points.
     ``progress`` (optional) is called with the revolutions done after every
     :data:`CHUNK_REV`; the kernel then runs in whole revolutions per call, which gives the same
     numbers bit for bit (the phase of a step depends only on its place in its revolution).
     """
-    require_disk_only(p, "a dense orbit (rotor-twin orbit, waterfall, --classes window)")
     if steps_per_rev % samples_per_rev:
         raise ValueError(f"samples_per_rev {samples_per_rev} must divide steps_per_rev {steps_per_rev}")
     stride = steps_per_rev // samples_per_rev
     phi = p.numerics.poincare_phase_rad if phase0 is None else phase0
-    s = as_state(state0)
     om = p.rotor.spin_speed_rad_s
-    out = np.empty((n_rev * samples_per_rev, 4))
-    G, P = law_vector(p), pack_plant(p)
+    width = state_width(p)
+    s = as_state(state0) if width == 4 else start_state(p, state0)
+    out = np.empty((n_rev * samples_per_rev, width))
+    G = law_vector(p)
+    P = pack_plant(p) if width == 4 else loaded_plant(p)
+    A = absorber_vector(p) if width == 8 else None
     for r0, m in chunks(n_rev, progress):
-        _dense(s, G, float(phi), om, int(steps_per_rev), int(stride), m, P,
-               out[r0 * samples_per_rev:(r0 + m) * samples_per_rev])
+        rows = out[r0 * samples_per_rev:(r0 + m) * samples_per_rev]
+        if A is None:
+            _dense(s, G, float(phi), om, int(steps_per_rev), int(stride), m, P, rows)
+        else:
+            _dense8(s, G, float(phi), om, int(steps_per_rev), int(stride), m, P, A, rows)
         if progress is not None:
             progress(m)
     t = (np.arange(out.shape[0]) + 1) * stride * 2.0 * math.pi / (om * steps_per_rev)
@@ -121,6 +164,10 @@ def warm_up(p: TwinParams) -> None:
     """Compile the kernels of this module now (numba; a few seconds each), so that a progress
     bar started afterwards measures the integration and not the compilation."""
     G, P = law_vector(p), pack_plant(p)
+    if state_width(p) == 8:
+        _dense8(np.zeros(8), G, 0.0, float(p.rotor.spin_speed_rad_s), 4, 1, 0, loaded_plant(p), absorber_vector(p),
+                np.empty((0, 8)))
+        return
     _dense(np.zeros(4), G, 0.0, float(p.rotor.spin_speed_rad_s), 4, 1, 0, P, np.empty((0, 4)))
     contact_stats([p], np.zeros((1, 4)), 1, steps_per_rev=4)  # one revolution of four steps
 

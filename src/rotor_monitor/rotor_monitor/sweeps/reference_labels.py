@@ -322,9 +322,3 @@ def reference_labels(points: list[TwinParams], states0=None, n_transient: int = 
     if progress is not None:
         progress(n_dense)
     return labels, section, final
-
-
-def reference_label(p: TwinParams, state0=None, **kw) -> ReferenceLabel:
-    """The reference label of one point (keywords as :func:`reference_labels`)."""
-    labels, _, _ = reference_labels([p], None if state0 is None else [state0], **kw)
-    return labels[0]

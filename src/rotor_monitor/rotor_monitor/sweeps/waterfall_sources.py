@@ -5,7 +5,8 @@
   state is integrated ``n_rev`` whole revolutions more (:func:`.dense_orbit.dense_orbit`,
   ``samples_per_rev`` samples each), and the spectrum of those revolutions is taken on the order
   grid (whole revolutions put every order p/q with q | n_rev on a bin).  Rows carry the
-  point's reference label.
+  point's reference label.  With an absorber (MODEL.md §5.3) the points are integrated on their eight
+  states and the spectrum is the disk's whirl.
 * :func:`run_waterfall`: short-time spectra of a recorded run (a run-up or a coast-down: the
   simulator's speed ramp, ``run_up_s`` / ``speed_ramp_rad_s2``), windows of ``window_s``
   seconds every ``hop_s``, each against the mean spin speed of its window, the window's linear
@@ -21,9 +22,9 @@ import numpy as np
 from rotor_sim.model.params import ParameterError, TwinParams
 
 from rotor_monitor.sweeps.bifurcation import group_name, planned_revolutions, point_at, sweep
-from rotor_monitor.sweeps.dense_orbit import dense_orbit, require_disk_only
+from rotor_monitor.sweeps.dense_orbit import dense_orbit
 from rotor_monitor.sweeps.orbit_data import whirl_spectrum
-from rotor_monitor.sweeps.scaling import state_scale
+from rotor_monitor.sweeps.scaling import to_si
 from rotor_monitor.sweeps.waterfall import Waterfall
 
 #: the swept quantity of a run's waterfall
@@ -39,7 +40,6 @@ def sweep_waterfall(param: str, values, base: TwinParams, direction: str = "up",
     """
     if direction not in ("up", "down"):
         raise ParameterError(f"--sweep: expected up or down, got {direction!r}")
-    require_disk_only(base, "rotor-twin waterfall")  # before the sweep, not after it
     if steps_per_rev % samples_per_rev:
         raise ParameterError(f"--samples-per-rev: must divide --steps-per-rev {steps_per_rev}, got {samples_per_rev}")
     g = group_name(param)
@@ -55,7 +55,7 @@ def sweep_waterfall(param: str, values, base: TwinParams, direction: str = "up",
         f_spin[k] = p.rotor.spin_speed_rad_s / (2 * math.pi)
         lab = res.labels[0][k]
         classes.append(lab.name)
-        s0 = res.final[0, k] * state_scale(p)
+        s0 = to_si(res.final[0, k], p)  # with an absorber its eight states
         if lab.kind != "unbounded" and np.all(np.isfinite(s0)):
             _, st = dense_orbit(p, s0, n_rev, steps_per_rev, samples_per_rev)
             if np.all(np.isfinite(st)):
