@@ -31,9 +31,11 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 STALE_AFTER_S = 1.0  # the default: twice lockstep_resend_s, the pause of an unanswered first sample
 N_RUN = 2000  # samples per simulator run (2 s simulated; 32-rev classifier windows of 1.34 s at 150 rad/s)
 # Reporting bound: stale_after_s, plus the 0.1 s checking timer, plus delivery.  A node process
-# on this shared 2-core machine can be descheduled for a few hundred ms (seen up to ~0.4 s in the
-# real-time tests); 1 s of slack keeps the bound meaningful (2× stale_after_s) yet robust.
-REPORT_BOUND_S = STALE_AFTER_S + 1.0
+# on this shared 2-core machine can be descheduled for a while: in CI both nodes' reports once came
+# 2.2 and 3.3 s after the kill, together, on a loaded moment (the watch is a timer of the node's own
+# executor, which waits for the machine).  3 s of slack keeps the bound a statement about the watch
+# (a report that waited for some later event, the restart or the 10 s of waiting below, fails it).
+REPORT_BOUND_S = STALE_AFTER_S + 3.0
 
 
 def inputs(rec, hw: str, level: int):
