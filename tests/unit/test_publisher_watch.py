@@ -77,6 +77,21 @@ def test_the_monitor_accepts_the_plants_and_controllers_its_options_name_and_a_r
     assert [c.publisher.node for c in default.poll(DISPLACEMENT, [plant], 0.0)] == ["my_plant"]
 
 
+def test_the_controller_accepts_the_plant_its_options_name():
+    """expected_simulators on the controller: a plant of your own on displacement and velocity is expected,
+    by default it is foreign (reported; refused under strict)."""
+    from rotor_controller.controller_node import OPTIONS, expected_samplers
+    from rotor_sim.ros.topics import VELOCITY
+
+    default = {o.name: o.default for o in OPTIONS}
+    plant = ("my_plant", "/", "01.0f.dd")
+    w = PublisherWatch(expected_samplers({**default, "expected_simulators": "rotor_sim, my_plant"}))
+    for topic in (DISPLACEMENT, VELOCITY):
+        assert w.poll(topic, [plant], 0.0) == [] and w.trusted(topic)
+    [c] = PublisherWatch(expected_samplers(default)).poll(DISPLACEMENT, [plant], 0.0)
+    assert (c.kind, c.publisher.node) == ("appeared", "my_plant")
+
+
 def test_a_controller_on_another_topic_is_foreign_there():
     w = watch()
     (c,) = w.poll(DISPLACEMENT, [("rotor_sim", "/", "1"), ("rotor_controller", "/", "2")], 0.0)

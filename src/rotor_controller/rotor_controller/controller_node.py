@@ -18,7 +18,14 @@ from rotor_sim.ros.input_health import InputHealth
 from rotor_sim.ros.log_throttle import KindThrottle
 from rotor_sim.ros.messages import currents_msg, diagnostic, ns_from_stamp, stamp_from_ns, stamp_is_time
 from rotor_sim.ros.node_main import run_node
-from rotor_sim.ros.parameters import Option, exit_flush_option, input_history_option, run_end_option
+from rotor_sim.ros.parameters import (
+    Option,
+    exit_flush_option,
+    expected_simulators_option,
+    input_history_option,
+    run_end_option,
+)
+from rotor_sim.ros.publisher_watch import names
 from rotor_sim.ros.stamp_join import StampJoin
 from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, DISPLACEMENT, TOPICS, VELOCITY, period_ns, qos_profile
 from rotor_sim.ros.twin_node import TwinNode
@@ -48,9 +55,10 @@ OPTIONS = (
            0.05, 3600.0, live=True),
     Option("input_policy", "permissive", "", f"strict: refuse every {DISPLACEMENT} and {VELOCITY} sample (refused "
            "foreign_publisher; unanswered, so lockstep stalls and in real time the simulator's watchdog applies the "
-           "fail-safe) while a publisher other than the simulator is on that topic (or one the graph does not describe "
-           f"yet); permissive: report it only (ERROR on {DIAGNOSTICS} either way; rotor-twin run: "
+           "fail-safe) while a publisher that expected_simulators does not name is on that topic (or one the graph "
+           f"does not describe yet); permissive: report it only (ERROR on {DIAGNOSTICS} either way; rotor-twin run: "
            "strict)", choices=("strict", "permissive")),
+    expected_simulators_option(f"another one on {DISPLACEMENT} or {VELOCITY} is a foreign publisher (input_policy)"),
     Option("wait_answer_readers", 0, "1", f"answer only once this many readers have matched {COIL_CURRENTS} "
            "(2 with a recording monitor: the simulator and the monitor), so that the bag holds the first answers; "
            "until then samples go unanswered and the simulator resends them", 0, 100),
@@ -58,6 +66,11 @@ OPTIONS = (
 LIVE = frozenset({"controller.mode", "controller.kp_a_per_m", "controller.kd_as_per_m", "amb.bias_current_a"})
 PENDING_MAX = 1000  # samples kept while waiting for their displacement or velocity
 HELD_MAX = 1000  # answers held back at most while the readers of the answers match (the newest kept)
+
+
+def expected_samplers(opt) -> dict[str, tuple[str, ...]]:
+    """The node names the controller accepts on its input topics: the topic table's and ``expected_simulators``."""
+    return {t: (*TOPICS[t].publishers, *names(opt["expected_simulators"])) for t in (DISPLACEMENT, VELOCITY)}
 
 
 class ControllerNode(TwinNode):
@@ -90,7 +103,7 @@ class ControllerNode(TwinNode):
         self.create_subscription(PointStamped, DISPLACEMENT, self.on_displacement, qos)
         self.create_subscription(Vector3Stamped, VELOCITY, self.on_velocity, qos)
         # a second publisher of the samples (reported; the gate still checks what each sample says)
-        self.watch_publishers({t: TOPICS[t].publishers for t in (DISPLACEMENT, VELOCITY)}, self.pub_diag)
+        self.watch_publishers(expected_samplers(self.opt), self.pub_diag)
         self.resets = 0
         self.input = InputHealth(self, self.pub_diag, self.opt["stale_after_s"], self._input_topics, self.new_run,
                                  lambda: {"resets": self.resets})

@@ -4,7 +4,13 @@ description and accepted range, one table (docs/PARAMETERS.md is generated from 
 
 from __future__ import annotations
 
-from rotor_sim.ros.parameters import Option, exit_flush_option, input_history_option, run_end_option
+from rotor_sim.ros.parameters import (
+    Option,
+    exit_flush_option,
+    expected_simulators_option,
+    input_history_option,
+    run_end_option,
+)
 from rotor_sim.ros.publisher_watch import names
 from rotor_sim.ros.topics import COIL_CURRENTS, DIAGNOSTICS, MOTION, PER_SAMPLE_TOPICS, POINCARE, REPLAY_NODE, TOPICS
 
@@ -64,9 +70,8 @@ OPTIONS = (
     Option("expected_controllers", "rotor_controller", "", f"node names (comma-separated) accepted as publishers of "
            f"{COIL_CURRENTS}, as the simulator's option; any other publisher of a per-sample topic than the "
            "topic table's is reported as foreign"),
-    Option("expected_simulators", "rotor_sim", "", "node names (comma-separated) accepted as publishers of the "
-           "simulator's per-sample topics (a plant of your own); a foreign publisher's samples are recorded, but "
-           "never start the run's index when it is alone (docs/RECORDING.md)"),
+    expected_simulators_option("a foreign publisher's samples are recorded, but never start the run's index when "
+                               "it is alone (docs/RECORDING.md)"),
     Option("drain_s", 0.0, "s", "asked to stop (SIGINT/SIGTERM), keep taking the samples still queued for up to "
            "this long, until no new sample of the run came for drain_quiet_s, then close the bag: a monitor behind "
            "the loop (a lockstep run, a flood) records the run to its end (rotor-twin run: 30 when recording); "

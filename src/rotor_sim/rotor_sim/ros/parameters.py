@@ -182,6 +182,14 @@ def input_history_option() -> Option:
                   "rotor-twin run: in lockstep, and for a recording monitor)", choices=INPUT_HISTORIES)
 
 
+def expected_simulators_option(consequence: str) -> Option:
+    """The ``expected_simulators`` option of the nodes that read the simulator's topics (a plant of your own);
+    ``consequence`` says what the node does with a publisher it does not name."""
+    return Option("expected_simulators", "rotor_sim", "", "node names (comma-separated; a name with / is matched "
+                  "with its namespace) accepted as publishers of the simulator's per-sample topics, a plant of your "
+                  f"own among them; {consequence}")
+
+
 #: parameters rclpy declares itself, or reads from a parameters file by prefix
 ROS_OWN = frozenset({"use_sim_time", "start_type_description_service"})
 ROS_OWN_PREFIXES = ("qos_overrides.",)
