@@ -1,5 +1,6 @@
-"""A second publisher on /amb/coil_currents (a node of this test, publishing well-formed currents):
-the simulator and the monitor report it as an ERROR naming its node and GID; with the simulator's
+"""A second publisher on /amb/coil_currents (a node of this test, publishing well-formed currents, named
+``intruder`` or, as a second controller would be, ``rotor_controller``): the simulator and the monitor
+report it as an ERROR naming its node and GID (a second ``rotor_controller`` as a duplicate); with the simulator's
 ``input_policy: strict`` every answer is refused while it is there (lockstep stalls; in real time
 the watchdog applies the fail-safe, released once it has gone), with ``permissive`` the run goes
 on; no node exits (docs/DEPLOYMENT.md, "What the twin detects, and what needs SROS2")."""
@@ -42,16 +43,17 @@ def refused_foreign(rec) -> int:
     return int(json.loads(values(st[-1][1])["refused"]).get("foreign_publisher", 0)) if st else 0
 
 
-def foreign_errors(rec, hw: str, gid: str):
+def foreign_errors(rec, hw: str, gid: str, name: str = INTRUDER):
     return [s for _, s in statuses(rec, f"{hw}: publishers")
-            if s.level == DiagnosticStatus.ERROR and INTRUDER in s.message and gid in s.message]
+            if s.level == DiagnosticStatus.ERROR and name in s.message and gid in s.message]
 
 
-@pytest.mark.parametrize("policy, lockstep", [
-    ("strict", True), ("permissive", True),
-    pytest.param("strict", False, marks=pytest.mark.flaky(reruns=2)),  # real time: see test_twin_realtime.py
+@pytest.mark.parametrize("policy, lockstep, name", [
+    ("strict", True, INTRUDER), ("permissive", True, INTRUDER),
+    pytest.param("strict", False, INTRUDER, marks=pytest.mark.flaky(reruns=2)),  # real time: see test_twin_realtime.py
+    ("strict", True, CONTROLLER),  # your controller started twice: the second one is a duplicate
 ])
-def test_a_foreign_publisher_of_the_answers_is_reported_and_refused_by_policy(ros, policy, lockstep):
+def test_a_foreign_publisher_of_the_answers_is_reported_and_refused_by_policy(ros, policy, lockstep, name):
     p = preset("pd").replace(rotor={"spin_speed_rad_s": 150.0})  # below the criticals: coils_off holds it
     T_ns = round(1e9 / p.controller.rate_hz)
     params = ros.nodes.params(p, {SIM: {"lockstep": lockstep, "input_policy": policy, "failsafe": "coils_off",
@@ -69,13 +71,16 @@ def test_a_foreign_publisher_of_the_answers_is_reported_and_refused_by_policy(ro
     # counted from here: on a loaded machine the watchdog may have fired once already at the start
     fired0, released0 = log().count("applying failsafe"), log().count("failsafe released")
 
-    intruder = rclpy.create_node(INTRUDER, context=rec.context)  # the recorder's participant, a node of its own
+    ours = {gid_hex(i.endpoint_gid) for i in rec.node.get_publishers_info_by_topic(COIL_CURRENTS)}
+    intruder = rclpy.create_node(name, context=rec.context)  # the recorder's participant, a node of its own
     pub = intruder.create_publisher(JointState, COIL_CURRENTS, qos_profile(10))
     try:
-        assert rec.wait_for(lambda r: any(i.node_name == INTRUDER for i in
-                                          r.node.get_publishers_info_by_topic(COIL_CURRENTS)), 10)
-        gid = next(gid_hex(i.endpoint_gid) for i in rec.node.get_publishers_info_by_topic(COIL_CURRENTS)
-                   if i.node_name == INTRUDER)
+        def theirs(r):
+            return [gid_hex(i.endpoint_gid) for i in r.node.get_publishers_info_by_topic(COIL_CURRENTS)
+                    if i.node_name == name and gid_hex(i.endpoint_gid) not in ours]
+
+        assert rec.wait_for(theirs, 10)
+        (gid,) = theirs(rec)
         msg = currents_msg(stamp_from_ns(0), [1.0, 1.0, 1.0, 1.0])  # well-formed, within every bound
 
         def publish_until(pred, timeout=10.0) -> bool:
@@ -88,10 +93,11 @@ def test_a_foreign_publisher_of_the_answers_is_reported_and_refused_by_policy(ro
                 time.sleep(0.05)
             return pred(rec)
 
-        assert publish_until(lambda r: foreign_errors(r, "rotor_sim", gid) and
-                             foreign_errors(r, "rotor_monitor", gid)), ros.nodes.logs(SIM, MONITOR)
-        st = foreign_errors(rec, "rotor_sim", gid)[-1]
+        assert publish_until(lambda r: foreign_errors(r, "rotor_sim", gid, name) and
+                             foreign_errors(r, "rotor_monitor", gid, name)), ros.nodes.logs(SIM, MONITOR)
+        st = foreign_errors(rec, "rotor_sim", gid, name)[-1]
         assert values(st)["input_policy"] == policy and int(values(st)["foreign_count"]) == 1
+        assert ("second publisher of an expected name" in st.message) == (name == CONTROLLER), st.message
         if policy == "strict":
             assert publish_until(lambda r: refused_foreign(r) > 0), ros.nodes.log(SIM)
         if lockstep:
@@ -119,5 +125,5 @@ def test_a_foreign_publisher_of_the_answers_is_reported_and_refused_by_policy(ro
     assert rec.wait_for(lambda r: sim_ns(r) > k1 + 100 * T_ns, 15), ros.nodes.log(SIM)
     if not lockstep:
         assert rec.wait_for(lambda r: log().count("failsafe released") > released0, 10), log()
-    assert INTRUDER in ros.nodes.log(SIM) and gid in ros.nodes.log(SIM)
+    assert name in ros.nodes.log(SIM) and gid in ros.nodes.log(SIM)
     assert all(n.returncode is None for n in ros.nodes), "a node exited:" + ros.nodes.logs()

@@ -133,7 +133,7 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     first_end = max(ns_from_stamp(m.header.stamp) for m in rec.get(MOTION)[:motion_run1])
     assert rec.wait_for(lambda r: any(ns_from_stamp(m.header.stamp) < first_end
                                       for m in r.get(MOTION)[motion_run1:]), 20), \
-        "no classification of the new run"
+        "no classification of the new run" + ros.nodes.log(MONITOR)
     for node, text in ((CONTROLLER, "pending samples dropped"), (MONITOR, "classifier window restarted")):
         assert text in ros.nodes.log(node), ros.nodes.log(node)
 

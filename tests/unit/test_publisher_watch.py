@@ -23,6 +23,12 @@ RELAY = ("fault_relay", "/", "01.0f.bb")
 ROGUE = ("rogue", "/attack", "01.0f.cc")
 
 
+def flowing(w, topic: str, t0: float, t1: float) -> None:
+    """Messages of ``topic`` every 0.1 s from ``t0`` to ``t1`` (as the node tells its watch)."""
+    for k in range(round((t1 - t0) / 0.1) + 1):
+        w.heard(topic, t0 + 0.1 * k)
+
+
 def watch(*extra):
     return PublisherWatch({COIL_CURRENTS: (*TOPICS[COIL_CURRENTS].publishers, *extra),
                            DISPLACEMENT: TOPICS[DISPLACEMENT].publishers})
@@ -30,9 +36,68 @@ def watch(*extra):
 
 def test_expected_publishers_are_not_reported():
     w = watch("fault_relay")
-    assert w.poll(COIL_CURRENTS, [CTRL, RELAY], 0.0) == []
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
     assert not w.foreign_present() and w.expected_present(COIL_CURRENTS) and w.trusted(COIL_CURRENTS)
+    assert w.poll(COIL_CURRENTS, [RELAY], 1.0) == [] and w.trusted(COIL_CURRENTS)  # the controller remapped
     assert w.summary() == []
+
+
+def test_a_second_publisher_of_an_expected_name_is_a_duplicate():
+    """One writer a topic: your controller started twice, or the relay beside a controller not remapped. The
+    expected publisher seen first is the writer; the other is reported (and strict refuses the topic)."""
+    w = watch("fault_relay")
+    twin = ("rotor_controller", "/", "01.0f.a2")
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
+    flowing(w, COIL_CURRENTS, -0.5, 0.9)  # the first one is answering
+    (c,) = w.poll(COIL_CURRENTS, [twin, CTRL], 1.0)  # listed first, seen later: the duplicate
+    assert (c.kind, c.publisher.gid, c.publisher.duplicate) == ("appeared", "01.0f.a2", True)
+    assert "second publisher of an expected name" in c.describe() and "/rotor_controller" in c.describe()
+    assert w.foreign_present(COIL_CURRENTS) and not w.trusted(COIL_CURRENTS) and w.expected_present(COIL_CURRENTS)
+    assert w.poll(COIL_CURRENTS, [twin, CTRL], 1.5) == []  # reported once
+    (c,) = w.poll(COIL_CURRENTS, [twin], 2.0)  # the first one left: the other is the writer now
+    assert (c.kind, c.publisher.gid) == ("left", "01.0f.a2") and w.trusted(COIL_CURRENTS)
+    flowing(w, COIL_CURRENTS, 1.0, 2.9)
+    (c,) = w.poll(COIL_CURRENTS, [twin, RELAY], 3.0)
+    assert (c.kind, c.publisher.node, c.publisher.duplicate) == ("appeared", "fault_relay", True)
+    assert [d["duplicate"] for d in w.summary()] == [True, True]
+    # two expected writers found by the first poll: one of them is reported, the same one at every poll
+    w = watch()
+    (c,) = w.poll(COIL_CURRENTS, [twin, CTRL], 0.0)
+    assert w.poll(COIL_CURRENTS, [CTRL, twin], 0.5) == [] and c.publisher.duplicate
+
+
+def test_a_writer_that_comes_to_a_quiet_topic_is_a_restart_and_the_killed_one_lingers_unreported():
+    """A killed writer stays on the graph until its DDS lease ends (≈ 20 s): a new one that comes after
+    QUIET_S without a message is the writer, the old one presumed dead; still listed LINGER_S later, it is a
+    duplicate after all.  A new one that comes while messages still arrive is a duplicate at once."""
+    from rotor_sim.ros.publisher_watch import LINGER_S, QUIET_S
+
+    assert QUIET_S == 1.0  # the times below are chosen about it
+
+    w = watch()
+    new = ("rotor_controller", "/", "01.0f.a3")
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
+    flowing(w, COIL_CURRENTS, -0.5, 1.0)  # its last answer at 1.0; then killed
+    assert w.poll(COIL_CURRENTS, [CTRL, new], 1.0 + QUIET_S) == [] and w.trusted(COIL_CURRENTS)
+    assert w.poll(COIL_CURRENTS, [CTRL, new], 1.0 + QUIET_S + LINGER_S / 2) == []
+    (c,) = w.poll(COIL_CURRENTS, [CTRL, new], 1.0 + QUIET_S + LINGER_S)  # still there: it was alive
+    assert (c.kind, c.publisher.gid, c.publisher.duplicate) == ("appeared", CTRL[2], True)
+    # the lease ran out in time: it goes without a report, the new one is the writer
+    w = watch()
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
+    flowing(w, COIL_CURRENTS, -0.5, 1.0)
+    assert w.poll(COIL_CURRENTS, [CTRL, new], 2.5) == []
+    flowing(w, COIL_CURRENTS, 2.6, 20.9)  # the new one answers
+    assert w.poll(COIL_CURRENTS, [new], 21.0) == []
+    flowing(w, COIL_CURRENTS, 21.0, 21.9)
+    (c,) = w.poll(COIL_CURRENTS, [new, CTRL], 22.0)  # the old name back while the new one answers: a duplicate
+    assert c.publisher.gid == CTRL[2] and c.publisher.duplicate and w.summary()[0]["gid"] == CTRL[2]
+    # a newcomer while the answers come: a duplicate at once
+    w = watch()
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
+    flowing(w, COIL_CURRENTS, -0.5, 1.5)
+    (c,) = w.poll(COIL_CURRENTS, [CTRL, new], 1.6)
+    assert c.publisher.gid == new[2] and c.publisher.duplicate
 
 
 def test_a_foreign_publisher_is_reported_when_it_appears_and_when_it_leaves():
@@ -48,7 +113,7 @@ def test_a_foreign_publisher_is_reported_when_it_appears_and_when_it_leaves():
     assert c.kind == "left" and not w.foreign_present() and w.trusted(COIL_CURRENTS)
     (s,) = w.summary()
     assert s == {"topic": COIL_CURRENTS, "node": "/attack/rogue", "gid": "01.0f.cc", "first_seen": 1.0,
-                 "last_seen": 2.0, "present": False}
+                 "last_seen": 2.0, "present": False, "duplicate": False}
 
 
 def test_the_relay_is_foreign_unless_accepted_and_a_namespaced_name_matches_the_full_name():
@@ -69,10 +134,15 @@ def test_the_monitor_accepts_the_plants_and_controllers_its_options_name_and_a_r
     w = PublisherWatch(expected_publishers(opt))
     plant, mine = ("my_plant", "/", "01.0f.dd"), ("mine", "/", "01.0f.ee")
     replay = ("rotor_twin_replay", "/", "01.0f.ff")
-    assert w.poll(DISPLACEMENT, [plant, replay], 0.0) == [] and w.trusted(DISPLACEMENT)
-    assert w.poll(COIL_CURRENTS, [mine, replay], 0.0) == []
+    assert w.poll(DISPLACEMENT, [plant], 0.0) == [] and w.trusted(DISPLACEMENT)
+    assert w.poll(COIL_CURRENTS, [mine], 0.0) == [] and w.trusted(COIL_CURRENTS)
     [c] = w.poll(COIL_CURRENTS, [mine, plant], 1.0)
-    assert (c.kind, c.publisher.node) == ("appeared", "my_plant")
+    assert (c.kind, c.publisher.node, c.publisher.duplicate) == ("appeared", "my_plant", False)
+    assert w.poll(DISPLACEMENT, [], 2.0) == [] and w.poll(DISPLACEMENT, [replay], 3.0) == []
+    assert w.trusted(DISPLACEMENT)
+    flowing(w, DISPLACEMENT, 2.9, 3.9)  # the replay's samples
+    [c] = w.poll(DISPLACEMENT, [replay, plant], 4.0)  # a plant beside a replay: the later one is reported
+    assert (c.publisher.node, c.publisher.duplicate) == ("my_plant", True)
     default = PublisherWatch(expected_publishers({o.name: o.default for o in OPTIONS}))
     assert [c.publisher.node for c in default.poll(DISPLACEMENT, [plant], 0.0)] == ["my_plant"]
 
@@ -99,16 +169,25 @@ def test_a_controller_on_another_topic_is_foreign_there():
 
 
 def test_a_node_not_yet_described_is_pending_then_foreign():
-    w = PublisherWatch({COIL_CURRENTS: ("rotor_controller",)}, unknown_grace_s=2.0)
+    w = PublisherWatch({COIL_CURRENTS: ("rotor_controller", "fault_relay")}, unknown_grace_s=2.0)
     unknown = (UNKNOWN_NODE, "_NODE_NAMESPACE_UNKNOWN_", "01.0f.ee")
-    assert w.poll(COIL_CURRENTS, [CTRL, unknown], 0.0) == []
+    assert w.poll(COIL_CURRENTS, [unknown], 0.0) == []
     assert w.pending(COIL_CURRENTS) and not w.foreign_present() and not w.trusted(COIL_CURRENTS)
-    assert w.poll(COIL_CURRENTS, [CTRL, unknown], 1.0) == []
-    (c,) = w.poll(COIL_CURRENTS, [CTRL, unknown], 2.5)  # never described: a writer outside any ROS node
+    assert w.poll(COIL_CURRENTS, [unknown], 1.0) == []
+    (c,) = w.poll(COIL_CURRENTS, [unknown], 2.5)  # never described: a writer outside any ROS node
     assert c.kind == "appeared" and c.publisher.node == UNKNOWN_NODE
     # described at last, as an expected node: it was never foreign
-    (c,) = w.poll(COIL_CURRENTS, [CTRL, ("rotor_controller", "/", "01.0f.ee")], 3.0)
+    (c,) = w.poll(COIL_CURRENTS, [("rotor_controller", "/", "01.0f.ee")], 3.0)
     assert c.kind == "left" and w.trusted(COIL_CURRENTS)
+    # described at last as the second writer of an expected name: still reported, as a duplicate now
+    flowing(w, COIL_CURRENTS, 2.9, 3.9)
+    assert w.poll(COIL_CURRENTS, [("rotor_controller", "/", "01.0f.ee"), unknown[:2] + ("01.0f.ef",)], 4.0) == []
+    flowing(w, COIL_CURRENTS, 4.0, 6.4)
+    (c,) = w.poll(COIL_CURRENTS, [("rotor_controller", "/", "01.0f.ee"), unknown[:2] + ("01.0f.ef",)], 6.5)
+    assert (c.kind, c.publisher.node, c.publisher.duplicate) == ("appeared", UNKNOWN_NODE, False)
+    flowing(w, COIL_CURRENTS, 6.5, 6.9)
+    assert w.poll(COIL_CURRENTS, [("rotor_controller", "/", "01.0f.ee"), ("fault_relay", "/", "01.0f.ef")], 7.0) == []
+    assert w.present()[0].duplicate and w.present()[0].node == "fault_relay"
 
 
 def test_a_node_described_within_the_grace_is_judged_by_its_name():
@@ -187,7 +266,8 @@ def test_the_run_summary_lists_foreign_publishers_and_is_not_ok_when_answers_wer
     (tmp_path / "monitor_summary.json").write_text(json.dumps({"foreign_publishers": [{**f, "first_seen": 4.5}]}))
     s = run_summary.collect(tmp_path, _nodes(tmp_path), 1.0, [], True, 1.0, record=False)
     assert s["foreign_publishers"] == [{"topic": COIL_CURRENTS, "node": "/rogue", "gid": "01.0f.cc",
-                                        "first_seen": 4.5, "seen_by": ["rotor_sim", "rotor_monitor"]}]
+                                        "first_seen": 4.5, "duplicate": False,
+                                        "seen_by": ["rotor_sim", "rotor_monitor"]}]
     expected = [f"the simulator refused {refused} answers for a foreign publisher"] if refused else []
     if policy == "strict":  # under strict a foreign publisher on the twin's topics is never ok
         expected = [f"foreign publisher(s) on the twin's topics (input_policy strict): /rogue (GID 01.0f.cc) on "

@@ -121,6 +121,7 @@ class ControllerNode(TwinNode):
     def foreign(self, topic: str, stamp) -> bool:
         """Refuse (True) a sample whose stamp is not a time, or, ``input_policy: strict``, that may come
         from a foreign publisher."""
+        self.heard(topic)
         if not stamp_is_time(stamp):
             self._bad(topic, self.gate.count("invalid_stamp", f"stamp nanosec {stamp.nanosec} >= 1e9"))
             return True

@@ -62,7 +62,12 @@ class Tap:
         if topic in self.subs and self.classes[topic] is msg_type:
             self.handlers.setdefault(topic, []).append(callback)
             return self.subs[topic]
-        return self.node.create_subscription(msg_type, topic, callback, qos)
+
+        def heard_then(msg, topic=topic):  # the tap's own callback says so for the tapped topics
+            self.node.heard(topic)
+            callback(msg)
+
+        return self.node.create_subscription(msg_type, topic, heard_then, qos)
 
     def _try_subscribe(self, topic: str) -> bool:
         type_name = TWIN_TOPICS.get(topic)
@@ -84,11 +89,13 @@ class Tap:
         watch = getattr(self.node, "publisher_watch", None)
         pubs = [{"node": full_name(i.node_name, i.node_namespace), "gid": gid_hex(i.endpoint_gid),
                  "foreign": bool(watch is not None and topic in watch.topics
-                                 and not watch.is_expected(topic, i.node_name, i.node_namespace))} for i in infos]
+                                 and watch.is_foreign(topic, i.node_name, i.node_namespace,
+                                                      gid_hex(i.endpoint_gid)))} for i in infos]
         return [qos_dict(i.qos_profile) for i in infos] or [default_qos(self.depth)], pubs
 
     def _on(self, topic: str, data: bytes) -> None:
         recv_ns = time.time_ns()
+        self.node.heard(topic)
         rec = self.recorder
         indexable = True
         if rec is not None and topic in self.types and topic in self.recorded:

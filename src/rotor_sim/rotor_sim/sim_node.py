@@ -167,6 +167,7 @@ class SimNode(TwinNode):
 
         A refused message changes nothing: not the answer book, the watchdog, the fail-safe
         or the latency statistics (rotor_sim/ros/input_gate.py)."""
+        self.heard(COIL_CURRENTS)
         try:
             currents = np.array(currents_from_msg(msg))
         except Refused as exc:

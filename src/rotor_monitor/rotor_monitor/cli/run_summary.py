@@ -95,12 +95,14 @@ def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bo
 
 
 def foreign_publishers(sim: dict, mon: dict) -> list[dict]:
-    """The foreign publishers the simulator and the monitor saw (topic, node, GID, first seen, seen by), once each."""
+    """The foreign publishers the simulator and the monitor saw (topic, node, GID, first seen, whether a second
+    publisher of an expected name, seen by), once each."""
     out: dict[tuple, dict] = {}
     for who, doc in (("rotor_sim", sim), ("rotor_monitor", mon)):
         for f in doc.get("foreign_publishers") or []:
             key = (f.get("topic"), f.get("gid"))
-            entry = out.setdefault(key, {k: f.get(k) for k in ("topic", "node", "gid", "first_seen")} | {"seen_by": []})
+            entry = out.setdefault(key, {k: f.get(k) for k in ("topic", "node", "gid", "first_seen")}
+                                   | {"duplicate": bool(f.get("duplicate")), "seen_by": []})
             entry["seen_by"].append(who)
             entry["first_seen"] = min(entry["first_seen"], f.get("first_seen", entry["first_seen"]))
     return list(out.values())

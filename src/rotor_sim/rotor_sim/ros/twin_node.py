@@ -110,6 +110,12 @@ class TwinNode(Node):
             self.publish_publishers()
         return changes
 
+    def heard(self, topic: str) -> None:
+        """A message of a watched ``topic`` arrived (the watch tells a restart from a second writer by it)."""
+        w = getattr(self, "publisher_watch", None)
+        if w is not None:
+            w.heard(topic, time.time())
+
     def foreign_input(self, topic: str) -> tuple[str, str] | None:
         """Why a message just received on ``topic`` may come from a foreign publisher, as
         ``(reason, text)``, or None: ``foreign_publisher`` (one is on the graph) or
