@@ -22,8 +22,8 @@ for any foreign one (a message cannot be told from its twin's).  A writer killed
 (SIGKILL, a crash) stays on the graph until its DDS lease runs out (≈ 20 s measured here with Fast
 DDS): so a new expected writer that appears while the topic is quiet (no message for :data:`QUIET_S`,
 as the node tells :meth:`PublisherWatch.heard`), or after the topic's messages resumed from such a
-silence (or began) since the poll before (the newcomer's own first messages come before a poll sees it), is a
-restart, and the older ones are presumed dead; one still listed :data:`LINGER_S` later was alive
+silence (or began) since the poll before (the newcomer's own first messages come before a poll
+sees it), is a restart, and the older ones are presumed dead; one still listed :data:`LINGER_S` later was alive
 after all, and is a duplicate.  A restart within :data:`QUIET_S` of the old writer's last message
 is taken for a second writer until the old one's lease ends.
 
@@ -124,7 +124,7 @@ class _Topic:
     listed: dict[str, bool] = field(default_factory=dict)  # gid -> did it come as a restart would (any kind)
     heard: float | None = None  # the newest message's arrival, as the node said (heard)
     resumed: float | None = None  # the first message after a silence of QUIET_S (or the first of all)
-    polled: float | None = None  # the previous poll
+    last_poll: float | None = None  # the time of the previous poll
     expected_count: int = 0
     count: int = 0  # publishers of the topic the last poll found, of any kind
 
@@ -153,7 +153,7 @@ class PublisherWatch:
         """Would a writer first listed now be a restart: the topic quiet, or resumed since the previous poll?"""
         if t.heard is None or now - t.heard >= self.quiet_s:
             return True
-        return t.resumed is not None and t.polled is not None and t.resumed >= t.polled
+        return t.resumed is not None and t.last_poll is not None and t.resumed >= t.last_poll
 
     def is_expected(self, topic: str, node: str, namespace: str) -> bool:
         exp = self.topics[topic].expected
@@ -175,7 +175,7 @@ class PublisherWatch:
         for _, _, gid in publishers:
             if gid not in t.listed:
                 t.listed[gid] = self._restart_like(t, now)
-        t.polled = now
+        t.last_poll = now
         foreign, expected = [], []
         for node, namespace, gid in publishers:
             if node == UNKNOWN_NODE:
@@ -189,8 +189,8 @@ class PublisherWatch:
                     continue  # an entry in present (it was pending, or a duplicate) leaves below
             foreign.append((node, namespace, gid, False))
         t.expected_count = len(expected)
-        foreign += [(node, namespace, gid, True) for node, namespace, gid in expected
-                    if gid in self._duplicates(t, [g for _, _, g in expected], now)]
+        duplicates = self._duplicates(t, [g for _, _, g in expected], now)
+        foreign += [(node, namespace, gid, True) for node, namespace, gid in expected if gid in duplicates]
         for node, namespace, gid, duplicate in foreign:
             current.add(gid)
             known = t.present.get(gid)
