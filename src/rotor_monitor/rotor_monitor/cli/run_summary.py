@@ -81,7 +81,8 @@ def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bo
         (bool(sim.get("stopped_because")), f"the simulator stopped: {sim.get('stopped_because')}"),
         (refused_foreign > 0, f"the simulator refused {refused_foreign} answers for a foreign publisher"),
         (strict and bool(foreign), "foreign publisher(s) on the twin's topics (input_policy strict): "
-         + "; ".join(f"{f['node']} (GID {f['gid']}) on {f['topic']}" for f in foreign)))
+         + "; ".join(f"{f['node']} (GID {f['gid']}) on {f['topic']}" + (" (duplicate)" if f.get("duplicate") else "")
+                     for f in foreign)))
         if bad]
     warnings = []
     if mon.get("conflicting_samples"):
@@ -132,7 +133,9 @@ def print_summary(s: dict, out: Path) -> None:
     if s.get("bag_repaired"):
         print(f"  BAG REPAIRED: {s['bag_repaired']['text']}")
     for f in s.get("foreign_publishers", []):
-        print(f"  FOREIGN PUBLISHER: {f['node']} (GID {f['gid']}) on {f['topic']}, seen by {', '.join(f['seen_by'])}")
+        second = ", a second publisher of an expected name" if f.get("duplicate") else ""
+        print(f"  FOREIGN PUBLISHER: {f['node']} (GID {f['gid']}) on {f['topic']}{second}, "
+              f"seen by {', '.join(f['seen_by'])}")
     for name in s["failed_nodes"]:
         print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
     if s["interrupted"]:
