@@ -79,6 +79,13 @@ def test_bad_messages_and_parameters_are_refused_and_nodes_stay_up(ros):
     assert r.successful, r.reason
     r = set_param(rec, "rotor_controller", "controller.kd_as_per_m", 4.0)
     assert r.successful, r.reason
+    # a motor's field current, live: a pull the bearing holds is taken, one that overcomes it is refused
+    r = set_param(rec, "rotor_sim", "motor.field_current_a", 2.0)
+    assert r.successful, r.reason
+    r = set_param(rec, "rotor_sim", "motor.field_current_a", 60.0)
+    assert not r.successful and "field_current_a" in r.reason, r.reason
+    r = set_param(rec, "rotor_sim", "motor.field_current_a", -1.0)
+    assert not r.successful and "field_current_a" in r.reason, r.reason
 
     n = len(rec.get(COIL_CURRENTS))
     assert rec.wait_for(lambda r: len(r.get(COIL_CURRENTS)) > n + 500, 20), "loop stopped"

@@ -64,13 +64,17 @@ def test_the_pull_s_stiffness_is_the_closed_form_and_its_small_eps_slope():
 
 def test_the_integrated_free_vibration_rings_at_the_softened_frequency():
     """Coils off, no gravity, no unbalance, symmetric linear shaft: a 1 µm release rings at
-    √((k − α_u k_u)/m), the pull's small-ε stiffness taken off the shaft's (FFT peak, 0.5 %)."""
+    √((k − α_u k_u)/m), the pull's small-ε stiffness taken off the shaft's (FFT peak, 0.5 %), also when the
+    field current is changed live on a simulator built without it."""
     base = TwinParams().replace(controller={"mode": "off"}, rotor={
         "gravity_m_s2": 0.0, "eccentricity_m": 0.0, "cubic_stiffness_n_per_m3": 0.0,
         "stiffness_asymmetry_n_per_m": 0.0, "cubic_stiffness_asymmetry_n_per_m3": 0.0, "damping_ns_per_m": 0.0})
-    for current in (0.0, 4.0):
+    for current, live in ((0.0, False), (4.0, False), (4.0, True)):
         p = with_motor(base, current)
-        eng = SimEngine(p, state0=[1e-6, 0.0, 0.0, 0.0])
+        eng = SimEngine(with_motor(base, 0.0) if live else p, state0=[1e-6, 0.0, 0.0, 0.0])
+        if live:  # the simulator's live change of motor.field_current_a (sim_node.apply_changes)
+            eng.set_pull(p)
+            assert np.array_equal(eng.P, pack_plant(p))  # the engine built with that current, bit for bit
         n = 8192
         x = np.empty(n)
         for k in range(n):

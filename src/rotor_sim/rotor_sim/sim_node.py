@@ -358,6 +358,7 @@ class SimNode(TwinNode):
             if candidate.rotor.spin_speed_rad_s != self.params.rotor.spin_speed_rad_s or "speed_ramp_rad_s2" in opts:
                 self.engine.set_spin(candidate.rotor.spin_speed_rad_s, ramp)
             self.engine.set_eccentricity(candidate.rotor.eccentricity_m)
+            self.engine.set_pull(candidate)
         except ValueError as exc:
             return str(exc)
         return super().apply_changes(candidate, opts)

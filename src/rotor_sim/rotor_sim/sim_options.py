@@ -23,9 +23,9 @@ OPTIONS = (
     Option("watchdog_periods", 5, "1", "periods without currents before the fail-safe engages (at most 1000: "
            "1 s at 1 kHz, three times the longest controller stall seen on the loaded machine; without currents "
            "the held or bias currents lose the rotor within tenths of a second)", 1, 1000, live=True),
-    Option("allow_unstable", False, "", "accept a live change of rotor.spin_speed_rad_s or rotor.eccentricity_m "
-           "that fails the operating-point check (analysis/operating_point.py; measured velocity assumed), with a "
-           "warning", live=True),
+    Option("allow_unstable", False, "", "accept a live change of rotor.spin_speed_rad_s, rotor.eccentricity_m or "
+           "motor.field_current_a that fails the operating-point check (analysis/operating_point.py; measured "
+           "velocity assumed), with a warning", live=True),
     Option("failsafe", "coils_off", "", "currents applied when the watchdog fires (coils_off: the shaft carries "
            "the rotor and the negative bearing stiffness is gone)", choices=FAILSAFES, live=True),
     Option("speed_ramp_rad_s2", 0.0, "rad/s^2", "rate at which spin-speed changes are approached (0 = at once)",
@@ -87,4 +87,6 @@ OPTIONS = (
            "second, for a progress bar (rotor-twin run on a terminal); empty = do not"),
     Option("stats_file", "", "", "write run statistics (JSON) here on exit; empty = do not"),
 )
-LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m"})
+#: what a user may change while the simulator runs: the shaft's speed, the unbalance and a motor's field current
+#: (MODEL.md §5.1: the pull's negative stiffness; checked by the live operating-point check like the others)
+LIVE = frozenset({"rotor.spin_speed_rad_s", "rotor.eccentricity_m", "motor.field_current_a"})

@@ -33,8 +33,9 @@ from rotor_sim.model.params import TwinParams
 from rotor_sim.physics.absorber_force import absorber_vector
 from rotor_sim.physics.absorber_integrator import absorber_at_rest, loaded_plant, rk4_absorber_held
 from rotor_sim.physics.integrators import as_state, rk4_held
-from rotor_sim.physics.plant import P_ME, contact_force, pack_plant
+from rotor_sim.physics.plant import P_KU, P_ME, contact_force, pack_plant
 from rotor_sim.physics.shaft import Shaft
+from rotor_sim.physics.ump_force import ump_stiffness
 
 FAILSAFES = ("hold", "bias_only", "coils_off")
 
@@ -148,3 +149,8 @@ class SimEngine:
         if not (math.isfinite(e) and e >= 0.0):
             raise ValueError(f"rotor.eccentricity_m: expected a finite value >= 0 m, got {e!r}")
         self.P[P_ME] = self.p.rotor.mass_kg * e
+
+    def set_pull(self, p: TwinParams) -> None:
+        """A motor's magnetic pull (MODEL.md §5.1) as ``p``'s motor section gives it, from the next period on
+        (a live change of ``motor.field_current_a``; the static sag does not depend on it)."""
+        self.P[P_KU] = ump_stiffness(p)
