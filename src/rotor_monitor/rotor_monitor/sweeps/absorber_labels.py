@@ -36,6 +36,8 @@ from rotor_sim.physics.plant import P_C0, P_XIX, P_XIY
 
 from rotor_monitor.sweeps import reference_labels as rl
 from rotor_monitor.sweeps.benettin import benettin_run
+from rotor_monitor.sweeps.dense_orbit import start_state
+from rotor_monitor.sweeps.dense_orbit import state_width as width_of
 from rotor_monitor.sweeps.scaling import revolution_tau, scale_of
 
 #: a fixed unit direction of the initial perturbation in the eight scaled coordinates (deterministic labels)
@@ -44,25 +46,22 @@ _DIR8 = _DIR8 / np.linalg.norm(_DIR8)
 
 
 def state_width(points: list[TwinParams]) -> int:
-    """4 when no point carries an absorber, 8 when all do; a mixed batch is a ValueError."""
-    fitted = {q.absorber.kind != "none" for q in points}
-    if len(fitted) > 1:
+    """4 when no point carries an absorber, 8 when all do (:func:`.dense_orbit.state_width`); a mixed batch is a
+    ValueError."""
+    widths = {width_of(q) for q in points}
+    if len(widths) > 1:
         raise ValueError("points: a batch mixes points with and without an absorber; label them apart")
-    return N_STATE if fitted == {True} else 4
+    return widths.pop() if widths else 4
 
 
 def start_states(points: list[TwinParams], states0=None) -> np.ndarray:
     """SI start states (N, width): rest by default; 4 values per point given to an absorber point put the
-    absorber at the disk's place and velocity (as :func:`~rotor_controller.offline.absorber_loop.simulate_absorber`)."""
+    absorber at the disk's place and velocity (:func:`.dense_orbit.start_state`)."""
     n, w = len(points), state_width(points)
     if states0 is None:
         return np.zeros((n, w))
     s = np.array(states0, dtype=np.float64).reshape(n, -1)
-    if s.shape[1] == 4 and w == N_STATE:
-        s = np.concatenate([s, s], axis=1)
-    if s.shape[1] != w:
-        raise ValueError(f"states0: expected {w} values per point, got {s.shape[1]}")
-    return s
+    return np.stack([start_state(q, row) for q, row in zip(points, s)]).reshape(n, w)
 
 
 # -- the eight-state measurements -----------------------------------------------------------------
