@@ -1,11 +1,12 @@
 """A second twin on the same ROS domain (a user's second ``rotor-twin run``): every node of each twin sees
 the other twin's simulator or controller as a second publisher of an expected name (a *duplicate*,
 rotor_sim/ros/publisher_watch.py), and under ``input_policy: strict`` (rotor-twin run's default) refuses
-the topic while it is there.  Neither rotor takes the other's answers unseen: both lockstep runs stall and
-stop, not ok, and each summary names the newcomer's publishers as duplicates (docs/TOPICS.md, "Foreign
-publishers").  Measured once: the first twin ran alone to sample 7,888, then stalled; the second never had
-an answer accepted; both summaries list the second twin's controller on /amb/coil_currents and its simulator
-on the four sample topics as duplicates."""
+the topic while it is there.  Neither rotor takes the other's answers unseen: while both twins are on the
+domain each simulator refuses the answers, so at least one lockstep run stalls and stops (the other may go on
+alone to its end once the stalled twin has left the graph), both runs are not ok, and each summary names the
+newcomer's publishers as duplicates (docs/TOPICS.md, "Foreign publishers").  Measured: the first twin ran
+alone to sample 7,888 (8,008 in another run), then stalled; the second had no answer accepted while the first
+was there (with stall_s 10 it stalled too; with 3 it went on to its end after the first had stopped)."""
 
 from __future__ import annotations
 
@@ -59,10 +60,12 @@ def test_a_second_twin_on_the_domain_is_refused_by_both(tmp_path):
         for r in runs:
             if r.poll() is None:
                 r.kill()
+    stalled = []
     for out, r, text in zip((a_out, b_out), runs, texts):
         assert r.returncode == 1, text[-2000:]  # not ok
         s = json.loads((out / "summary.json").read_text())
-        assert s["simulator"]["ticks"] < DURATION_S * 1000 and s["simulator"]["stopped_because"], s["simulator"]
         dup = [f for f in s["foreign_publishers"] if f["duplicate"]]
         assert {f["topic"] for f in dup} & {COIL_CURRENTS, DISPLACEMENT}, s["foreign_publishers"]
         assert "second publisher of an expected name" in text, text[-2000:]
+        stalled.append("stalled" in (s["simulator"]["stopped_because"] or ""))
+    assert any(stalled), "neither run stalled: both went on beside the other twin"
