@@ -25,7 +25,7 @@ from support.ros_harness import fresh_domain_id
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(240)]
 ROTOR_TWIN = Path(sys.executable).with_name("rotor-twin")
-DURATION_S = 60.0  # simulated; the runs stall long before (lockstep makes ~1,000 periods a second here)
+DURATION_S = 15.0  # simulated: the first run is still going when the second comes (lockstep: ~1,000 periods/s)
 
 
 def progress_s(out: Path) -> float:
