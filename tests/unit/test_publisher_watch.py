@@ -100,6 +100,22 @@ def test_a_writer_that_comes_to_a_quiet_topic_is_a_restart_and_the_killed_one_li
     assert c.publisher.gid == new[2] and c.publisher.duplicate
 
 
+def test_a_topic_the_node_does_not_read_is_judged_by_the_ones_it_hears():
+    """The monitor watches the answers without reading them when it neither records nor draws: a second
+    controller that comes while the samples flow is a duplicate; one that comes while they have stopped (a
+    lockstep loop whose controller died) is a restart."""
+    w = PublisherWatch({COIL_CURRENTS: ("rotor_controller",), DISPLACEMENT: ("rotor_sim",)})
+    twin = ("rotor_controller", "/", "01.0f.a4")
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
+    flowing(w, DISPLACEMENT, -0.5, 0.9)  # the samples flow; the answers are never heard
+    (c,) = w.poll(COIL_CURRENTS, [CTRL, twin], 1.0)
+    assert (c.publisher.gid, c.publisher.duplicate) == (twin[2], True)
+    w = PublisherWatch({COIL_CURRENTS: ("rotor_controller",), DISPLACEMENT: ("rotor_sim",)})
+    assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []
+    flowing(w, DISPLACEMENT, -0.5, 0.5)  # then the loop stops: the controller was killed
+    assert w.poll(COIL_CURRENTS, [CTRL, twin], 2.0) == [] and w.trusted(COIL_CURRENTS)
+
+
 def test_a_foreign_publisher_is_reported_when_it_appears_and_when_it_leaves():
     w = watch()
     assert w.poll(COIL_CURRENTS, [CTRL], 0.0) == []

@@ -21,11 +21,12 @@ reported, and while they are on, ``input_policy: strict`` refuses the topic's me
 for any foreign one (a message cannot be told from its twin's).  A writer killed without a goodbye
 (SIGKILL, a crash) stays on the graph until its DDS lease runs out (≈ 20 s measured here with Fast
 DDS): so a new expected writer that appears while the topic is quiet (no message for :data:`QUIET_S`,
-as the node tells :meth:`PublisherWatch.heard`), or after the topic's messages resumed from such a
-silence (or began) since the poll before (the newcomer's own first messages come before a poll
-sees it), is a restart, and the older ones are presumed dead; one still listed :data:`LINGER_S` later was alive
-after all, and is a duplicate.  A restart within :data:`QUIET_S` of the old writer's last message
-is taken for a second writer until the old one's lease ends.
+as the node tells :meth:`PublisherWatch.heard`; a topic the node watches but never reads is judged by
+the ones it hears), or after the topic's messages resumed from such a silence (or began) since the
+poll before (the newcomer's own first messages come before a poll sees it), is a restart, and the
+older ones are presumed dead; one still listed :data:`LINGER_S` later was alive after all, and is a
+duplicate.  A restart within :data:`QUIET_S` of the old writer's last message is taken for a second
+writer until the old one's lease ends.
 
 What this cannot see: a foreign node that takes an expected node's name while the real one is
 not on the graph; a publisher that comes
@@ -140,20 +141,26 @@ class PublisherWatch:
         self.seen: list[Foreign] = []  # every foreign publisher ever seen, in order of appearance
         self.polled = False
         self.quiet_s, self.linger_s = QUIET_S, LINGER_S
+        #: every watched topic the node hears, as one: the evidence for a topic it watches but never reads
+        self.pulse = _Topic(frozenset())
 
     def heard(self, topic: str, now: float) -> None:
         """A message of ``topic`` arrived at ``now`` (the caller's clock, as :meth:`poll`'s)."""
         t = self.topics.get(topic)
         if t is not None:
-            if t.heard is None or now - t.heard >= self.quiet_s:
-                t.resumed = now
-            t.heard = now
+            for u in (t, self.pulse):
+                if u.heard is None or now - u.heard >= self.quiet_s:
+                    u.resumed = now
+                u.heard = now
 
     def _restart_like(self, t: _Topic, now: float) -> bool:
-        """Would a writer first listed now be a restart: the topic quiet, or resumed since the previous poll?"""
-        if t.heard is None or now - t.heard >= self.quiet_s:
+        """Would a writer first listed now be a restart: the topic quiet, or resumed since the previous poll?
+        A topic the node never heard (it watches it, but does not read it) is judged by the node's pulse, the
+        topics it does hear: in a restart of the loop's other end they go quiet too."""
+        u = t if t.heard is not None else self.pulse
+        if u.heard is None or now - u.heard >= self.quiet_s:
             return True
-        return t.resumed is not None and t.last_poll is not None and t.resumed >= t.last_poll
+        return u.resumed is not None and t.last_poll is not None and u.resumed >= t.last_poll
 
     def is_expected(self, topic: str, node: str, namespace: str) -> bool:
         exp = self.topics[topic].expected
