@@ -129,10 +129,10 @@ def test_stale_reported_and_recovered_after_sim_restart(ros):
     assert len(common) >= N_RUN // 2, (len(run1), min(run1), max(run1), len(run2), max(run2))
     diff = [k for k in common if run1[k] != run2[k]]
     assert not diff, f"{len(diff)} answers of the new run differ from the first run's, first at {diff[0]} ns"
-    # the monitor's live classifier works on the new run (stamps smaller than the first run's)
-    first_end = max(ns_from_stamp(m.header.stamp) for m in rec.get(MOTION)[:motion_run1])
-    assert rec.wait_for(lambda r: any(ns_from_stamp(m.header.stamp) < first_end
-                                      for m in r.get(MOTION)[motion_run1:]), 20), \
+    # the monitor's live classifier works on the new run: the dead simulator sends nothing, so every
+    # classification after the first run's is the new run's (its first window may end later than the first
+    # run's last one: in CI its first samples were held, and it ended at 2.2 s against 2.013 s)
+    assert rec.wait_for(lambda r: len(r.get(MOTION)) > motion_run1, 20), \
         "no classification of the new run" + ros.nodes.log(MONITOR)
     for node, text in ((CONTROLLER, "pending samples dropped"), (MONITOR, "classifier window restarted")):
         assert text in ros.nodes.log(node), ros.nodes.log(node)
