@@ -92,8 +92,11 @@ def test_the_run_is_stopped_when_the_body_raises(tmp_path):
     stopped_in = time.monotonic() - t0
     assert gone(pids, 5.0), [p for p in pids if Path(f"/proc/{p}").exists()]
     assert run.leftovers() == []
-    assert stopped_in < 30, f"the run took {stopped_in:.1f} s to stop"
     r = run.result
+    # rotor-twin stops its nodes at once: each took (from its SIGINT) what its summary says
+    logs = "\n".join(f"{f.name}: ..." + "\n".join(f.read_text(errors="replace").splitlines()[-6:])
+                     for f in sorted((tmp_path / "run" / "logs").glob("*.log")))
+    assert stopped_in < 30, f"took {stopped_in:.1f} s to stop: {r.summary.get('stopping')}\n{r.explain()}\n{logs}"
     assert not r.ok and "the harness stopped the run before its end" in r.not_ok_because
     assert r.summary.get("interrupted") is True, r.explain()  # it stopped itself in order: it wrote its summary
     assert r.strays == ()

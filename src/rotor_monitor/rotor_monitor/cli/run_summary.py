@@ -63,6 +63,10 @@ def recording_faults(out: Path, sim: dict, mon: dict, record: bool,
     return out
 
 
+#: a node that takes longer than this after SIGINT is named in the printed summary
+SLOW_STOP_S = 10.0
+
+
 def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bool, duration_s: float,
             record: bool = True, repaired: dict | None = None) -> dict:
     sim = _read_json(out / "sim_stats.json")
@@ -90,9 +94,17 @@ def collect(out: Path, nodes: dict, wall: float, interrupted: list, lockstep: bo
                         "second publisher): its figures may hold that publisher's samples; the simulator's are its own")
     return {"ok": not why, "not_ok_because": why, "warnings": warnings, "mode": "lockstep" if lockstep else "real time",
             "duration_s": duration_s, "wall_s": wall, "exit_codes": codes, "failed_nodes": failed,
-            "interrupted": bool(interrupted), "foreign_publishers": foreign, "simulator": sim, "monitor": mon,
+            "interrupted": bool(interrupted), "stopping": stopping(nodes), "foreign_publishers": foreign,
+            "simulator": sim, "monitor": mon,
             "bag_repaired": repaired, "grade": mon.get("grade"),
             "out_dir": str(out)}
+
+
+def stopping(nodes: dict) -> dict:
+    """How each node the run had to stop ended: ``{name: {"s": seconds from its SIGINT to its exit,
+    "by": the last signal sent}}`` (``"s"`` None when it outlived the SIGKILL); the nodes that ended
+    by themselves are not in it."""
+    return {n: {"s": node.stopped_in_s, "by": node.stopped_by} for n, node in nodes.items() if node.stopped_by}
 
 
 def foreign_publishers(sim: dict, mon: dict) -> list[dict]:
@@ -140,6 +152,12 @@ def print_summary(s: dict, out: Path) -> None:
         print(f"  FAILED: {name} (exit {s['exit_codes'][name]}), see {out / 'logs' / (name + '.log')}")
     if s["interrupted"]:
         print("  interrupted: every node was stopped")
+    slow = {n: v for n, v in s.get("stopping", {}).items() if v["by"] != "SIGINT" or (v["s"] or 0) > SLOW_STOP_S}
+    if slow:
+        print("  SLOW TO STOP (after SIGINT): " + "; ".join(
+            (f"{n} {v['s']:.1f} s" if v["s"] is not None else f"{n} outlived") + (f" ({v['by']})" if v["by"] != "SIGINT"
+                                                                                 else "") for n, v in slow.items())
+              + f"; the logs: {out / 'logs'}")
     for w in s.get("warnings", []):
         print(f"  WARNING: {w}")
     if not s["ok"]:

@@ -21,6 +21,9 @@ class NodeProcess:
     stopped_by_us: bool = False
     #: seconds it may take after SIGINT beyond the supervisor's grace (a recording monitor's ``drain_s``)
     extra_grace_s: float = 0.0
+    #: how :meth:`Supervisor.stop_all` ended it: seconds from its SIGINT to its exit, and the last signal sent
+    stopped_in_s: float | None = None
+    stopped_by: str | None = None
 
     @property
     def returncode(self) -> int | None:
@@ -129,7 +132,10 @@ class Supervisor:
         return all(n.returncode is not None for n in self.nodes if n.proc is not None)
 
     def stop_all(self) -> None:
-        """SIGINT every running node, then SIGTERM, then SIGKILL after the grace period."""
+        """SIGINT every running node, then SIGTERM, then SIGKILL after the grace period; each node
+        keeps how long it took from the SIGINT (:attr:`NodeProcess.stopped_in_s`) and the last
+        signal it was sent (:attr:`NodeProcess.stopped_by`)."""
+        t_int = time.monotonic()
         for sig, wait in ((signal.SIGINT, self.grace_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
             alive = [n for n in self.nodes if n.returncode is None]
             if not alive:
@@ -137,11 +143,16 @@ class Supervisor:
             if sig == signal.SIGINT:
                 wait += max(n.extra_grace_s for n in alive)
             for n in alive:
-                n.stopped_by_us = True
+                n.stopped_by_us, n.stopped_by = True, signal.Signals(sig).name
                 try:
                     os.killpg(n.proc.pid, sig)
                 except ProcessLookupError:
                     pass
             deadline = time.monotonic() + wait
-            while time.monotonic() < deadline and any(n.returncode is None for n in alive):
+            while alive:
+                for n in [n for n in alive if n.returncode is not None]:
+                    n.stopped_in_s = time.monotonic() - t_int
+                    alive.remove(n)
+                if time.monotonic() >= deadline:
+                    break
                 time.sleep(0.05)

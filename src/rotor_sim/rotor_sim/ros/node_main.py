@@ -67,6 +67,24 @@ def flush_publishers(node: TwinNode, timeout_s: float, stop: _StopSignals) -> li
     return sorted({p.topic_name for p in pending})
 
 
+def release_readers(node: TwinNode) -> None:
+    """Destroy the node's subscriptions once it takes no more messages: a reliable writer waiting on
+    its way out for this node's acknowledgements (the simulator's ``exit_flush_s``) is let go now,
+    not only when this node has finished its files and is destroyed."""
+    for sub in list(node.subscriptions):
+        try:
+            node.destroy_subscription(sub)
+        except Exception:  # the context may already be shut down: destroy_node does the rest
+            pass
+
+
+def readers(node: TwinNode, topics: Iterable[str]) -> str:
+    """The nodes that read ``topics``, as the graph lists them now (a flush that timed out names them)."""
+    names = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for t in topics
+                    for i in node.get_subscriptions_info_by_topic(t)})
+    return ", ".join(names) or "none listed"
+
+
 def usage(prog: str, doc: str, options: Iterable[Option]) -> str:
     lines = [f"usage: {prog} [--help] [--ros-args --params-file FILE [-p NAME:=VALUE ...]]", "",
              (doc or "").strip(), "", "node options (ROS parameters):"]
@@ -121,12 +139,13 @@ def run_node(node_class: type[TwinNode], prog: str, doc: str, args=None) -> int:
             code = 1
             raise
     finally:
+        release_readers(node)
         flush_s = float(getattr(node, "opt", {}).get("exit_flush_s", 0.0))
         if flush_s > 0 and rclpy.ok():
             late = flush_publishers(node, flush_s, stop)
             if late:
-                node.get_logger().warning(f"stopping: a reader had not taken all of {', '.join(late)} "
-                                          f"after exit_flush_s = {flush_s:g} s")
+                node.get_logger().warning(f"stopping: a reader had not taken all of {', '.join(late)} after "
+                                          f"exit_flush_s = {flush_s:g} s (readers: {readers(node, late)})")
         node.on_exit()
         node.destroy_node()
         rclpy.try_shutdown()
