@@ -37,14 +37,6 @@ def chunks(n_rev: int, progress=None, size: int = CHUNK_REV):
     return [(r0, min(step, n_rev - r0)) for r0 in range(0, n_rev, max(step, 1))]
 
 
-def require_disk_only(p: TwinParams, what: str) -> None:
-    """Refuse a point with an absorber (MODEL.md §5.3) in ``what``, which integrates the disk's four states
-    only and would ignore it."""
-    if p.absorber.kind != "none":
-        raise ParameterError(f"absorber.kind: {what} integrates the disk alone and would ignore the "
-                             f"{p.absorber.kind}; use its eight-state form")
-
-
 def state_width(p: TwinParams) -> int:
     """The number of states of ``p``'s trajectory: 4 (the disk), 8 with an absorber (the disk, then the absorber)."""
     return 4 if p.absorber.kind == "none" else 8
@@ -182,8 +174,10 @@ def contact_stats(points: list[TwinParams], states0, n_rev: int, steps_per_rev: 
     step can be missed, which is why a grazing threshold is applied by the caller.
     """
     n = len(points)
-    for q in points:
-        require_disk_only(q, "dense_orbit.contact_stats")
+    for q in points:  # the disk's four states only: it would ignore an absorber (MODEL.md §5.3)
+        if q.absorber.kind != "none":
+            raise ParameterError(f"absorber.kind: dense_orbit.contact_stats integrates the disk alone and would "
+                                 f"ignore the {q.absorber.kind}; use absorber_labels.contact_stats8")
     P, G, om = batch_inputs(points)
     if phase0 is None:
         phase0 = poincare_phases(points)

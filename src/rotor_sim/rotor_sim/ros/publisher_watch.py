@@ -116,6 +116,22 @@ class GraphView:
 
 
 @dataclass
+class _Pulse:
+    """When messages of a topic (or of every topic the node hears) arrive."""
+
+    heard: float | None = None  # the newest message's arrival, as the node said (heard)
+    resumed: float | None = None  # the first message after a silence of QUIET_S (or the first of all)
+
+    def beat(self, now: float, quiet_s: float) -> None:
+        if self.heard is None or now - self.heard >= quiet_s:
+            self.resumed = now
+        self.heard = now
+
+    def quiet(self, now: float, quiet_s: float) -> bool:
+        return self.heard is None or now - self.heard >= quiet_s
+
+
+@dataclass
 class _Topic:
     expected: frozenset[str]
     present: dict[str, Foreign] = field(default_factory=dict)  # gid -> foreign publisher now
@@ -123,8 +139,7 @@ class _Topic:
     since: dict[str, float] = field(default_factory=dict)  # gid -> first seen, of the expected publishers now
     replaced: dict[str, float] = field(default_factory=dict)  # gid -> presumed dead at a restart, at
     listed: dict[str, bool] = field(default_factory=dict)  # gid -> did it come as a restart would (any kind)
-    heard: float | None = None  # the newest message's arrival, as the node said (heard)
-    resumed: float | None = None  # the first message after a silence of QUIET_S (or the first of all)
+    pulse: _Pulse = field(default_factory=_Pulse)  # its messages' arrivals
     last_poll: float | None = None  # the time of the previous poll
     expected_count: int = 0
     count: int = 0  # publishers of the topic the last poll found, of any kind
@@ -142,23 +157,21 @@ class PublisherWatch:
         self.polled = False
         self.quiet_s, self.linger_s = QUIET_S, LINGER_S
         #: every watched topic the node hears, as one: the evidence for a topic it watches but never reads
-        self.pulse = _Topic(frozenset())
+        self.pulse = _Pulse()
 
     def heard(self, topic: str, now: float) -> None:
         """A message of ``topic`` arrived at ``now`` (the caller's clock, as :meth:`poll`'s)."""
         t = self.topics.get(topic)
         if t is not None:
-            for u in (t, self.pulse):
-                if u.heard is None or now - u.heard >= self.quiet_s:
-                    u.resumed = now
-                u.heard = now
+            t.pulse.beat(now, self.quiet_s)
+            self.pulse.beat(now, self.quiet_s)
 
     def _restart_like(self, t: _Topic, now: float) -> bool:
         """Would a writer first listed now be a restart: the topic quiet, or resumed since the previous poll?
         A topic the node never heard (it watches it, but does not read it) is judged by the node's pulse, the
         topics it does hear: in a restart of the loop's other end they go quiet too."""
-        u = t if t.heard is not None else self.pulse
-        if u.heard is None or now - u.heard >= self.quiet_s:
+        u = t.pulse if t.pulse.heard is not None else self.pulse
+        if u.quiet(now, self.quiet_s):
             return True
         return u.resumed is not None and t.last_poll is not None and u.resumed >= t.last_poll
 
