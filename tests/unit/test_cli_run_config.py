@@ -32,6 +32,19 @@ def test_node_sections_reach_the_params_file_and_flags_win(tmp_path):
     assert doc["rotor_controller"]["ros__parameters"]["qos_depth"] == 3
 
 
+def test_a_config_section_overrides_what_the_command_chose_but_not_what_it_owns(tmp_path):
+    """rotor-twin run's own choices (the monitor's 30 s drain, the simulator's 60 s flush) give way to
+    the file's; its flags and the files it reads back do not."""
+    cfg = config(tmp_path, {"rotor_monitor": {"ros__parameters": {"drain_s": 8.0, "summary_file": "/elsewhere.json"}},
+                            "rotor_sim": {"ros__parameters": {"exit_flush_s": 5.0, "lockstep": False}}})
+    merged = cli_run.merged_node_options(cli_run.config_node_options(cfg),
+                                         cli_run.node_options(tmp_path, 5.0, True, 1.0, 0.0))
+    assert merged["rotor_monitor"]["drain_s"] == 8.0 and merged["rotor_sim"]["exit_flush_s"] == 5.0
+    assert merged["rotor_monitor"]["summary_file"] == str(tmp_path / "monitor_summary.json")
+    assert merged["rotor_sim"]["lockstep"] is True  # --lockstep
+    assert merged["rotor_controller"]["exit_flush_s"] == cli_run.DRAIN_S  # no section: the command's choice
+
+
 @pytest.mark.parametrize("nodes,needle", [
     ({"rotor_simulator": {"ros__parameters": {}}},
      "section 'rotor_simulator': expected /** (twin parameters) or a node name (rotor_controller, rotor_monitor, "

@@ -208,11 +208,20 @@ def config_node_options(config: str | Path | None) -> dict:
     return out
 
 
-def merged_node_options(from_file: dict, from_flags: dict) -> dict:
-    """Each node's options: the config file's, overridden by what the command line set."""
-    out = {name: dict(opts) for name, opts in from_file.items()}
-    for name, opts in from_flags.items():
-        out[name] = {**out.get(name, {}), **opts}
+#: the node options ``rotor-twin run`` owns: set from its flags (``--duration``, ``--lockstep``, ...) or
+#: naming the files it reads back; a config file's node section cannot change them
+OWNED_OPTIONS = frozenset({"duration_s", "lockstep", "real_time_factor", "run_up_s", "input_policy", "run_end_s",
+                           "rerun", "rerun_file", "record_dir", "summary_file", "stats_file", "progress_file",
+                           "wait_peers_s", "expected_controllers"})
+
+
+def merged_node_options(from_file: dict, from_run: dict) -> dict:
+    """Each node's options: what ``rotor-twin run`` chose (:func:`node_options`), overridden by the config
+    file's node sections, overridden in turn by the options the command owns (:data:`OWNED_OPTIONS`)."""
+    out = {}
+    for name in {**from_run, **from_file}:
+        run, file = from_run.get(name, {}), from_file.get(name, {})
+        out[name] = {**run, **file, **{k: v for k, v in run.items() if k in OWNED_OPTIONS}}
     return out
 
 
