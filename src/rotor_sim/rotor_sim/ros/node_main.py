@@ -17,7 +17,6 @@ from rclpy.task import Future
 
 from rotor_sim.model.params import ParameterError, describe_range, field_specs
 from rotor_sim.ros.parameters import Option
-from rotor_sim.ros.topics import TOPICS
 from rotor_sim.ros.twin_node import TwinNode
 
 
@@ -59,23 +58,15 @@ def init_error(exc: Exception) -> str:
 def flush_publishers(node: TwinNode, timeout_s: float, stop: _StopSignals) -> list[str]:
     """Wait up to ``timeout_s`` (cut short by a second signal) until every reader acknowledged what
     ``node`` published: a reliable writer that is destroyed loses the samples a slow reader has not
-    taken yet (a recorder behind a flood lost the run's last 220 coil currents so).  A topic is
-    waited for while one of the twin's own readers of it (the topic table's) is on the graph: a
-    reader of someone else's that never acknowledges (frozen, or full and never taking) does not
-    hold the node's exit.  Returns the topics still unacknowledged."""
+    taken yet (a recorder behind a flood lost the run's last 220 coil currents so).  Every reader
+    counts, a user's own recorder as the monitor: a reader that never acknowledges (frozen) holds
+    the exit for the whole ``timeout_s``, and the warning names the readers listed then.  Returns
+    the topics still unacknowledged."""
     pending = list(node.publishers)
     deadline = time.monotonic() + timeout_s
     while pending and time.monotonic() < deadline and len(stop.pending) < 2:
-        pending = [p for p in pending if twin_reader_listed(node, p.topic_name)
-                   and not p.wait_for_all_acked(Duration(seconds=0.1))]
+        pending = [p for p in pending if not p.wait_for_all_acked(Duration(seconds=0.1))]
     return sorted({p.topic_name for p in pending})
-
-
-def twin_reader_listed(node: TwinNode, topic: str) -> bool:
-    """True while the graph lists a subscriber of ``topic`` named as one of its readers in the topic
-    table (any subscriber, for a topic not in the table: a remapped one)."""
-    ours = TOPICS[topic].subscribers if topic in TOPICS else None
-    return any(ours is None or i.node_name in ours for i in node.get_subscriptions_info_by_topic(topic))
 
 
 def release_readers(node: TwinNode) -> None:
