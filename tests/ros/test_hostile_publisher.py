@@ -217,10 +217,16 @@ def test_a_racing_answer_in_permissive_is_reported_and_never_ok_if_the_rotor_ran
     assert not s["failed_nodes"]
     assert_attacker_named(s, output)
     assert any(f["topic"] == COIL_CURRENTS and "rotor_sim" in f["seen_by"] for f in s["foreign_publishers"])
+    # whether the attacker's answers (all poles at 5 A: no centring force) win the race is timing; when
+    # they do, the rotor runs away: up to the unbounded stop, or until the controller's law asks beyond
+    # current_limit_a (the simulator refuses it and the lockstep loop stalls)
+    stopped = str(s["simulator"].get("stopped_because") or "")
     if s["simulator"]["unbounded"]:
         assert code != 0 and not s["ok"] and "the motion went unbounded" in s["not_ok_because"]
+    elif "current_range" in stopped:
+        assert code != 0 and not s["ok"] and stopped.startswith("stalled"), s["not_ok_because"]
     else:
-        assert code == 0 and s["ok"]
+        assert code == 0 and s["ok"], s["not_ok_because"]
 
 
 FLOOD_S = 10.0  # wall seconds of flood, at the attacker's top rate
