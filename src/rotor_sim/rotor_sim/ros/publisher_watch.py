@@ -122,13 +122,13 @@ class _Pulse:
     heard: float | None = None  # the newest message's arrival, as the node said (heard)
     resumed: float | None = None  # the first message after a silence of QUIET_S (or the first of all)
 
-    def beat(self, now: float, quiet_s: float) -> None:
-        if self.heard is None or now - self.heard >= quiet_s:
-            self.resumed = now
-        self.heard = now
-
     def quiet(self, now: float, quiet_s: float) -> bool:
         return self.heard is None or now - self.heard >= quiet_s
+
+    def beat(self, now: float, quiet_s: float) -> None:
+        if self.quiet(now, quiet_s):
+            self.resumed = now
+        self.heard = now
 
 
 @dataclass
