@@ -52,8 +52,9 @@ def isolated_env(domain_id: int | None = None) -> dict[str, str]:
 
 
 def node_argv(module: str, params_files: list[Path], overrides: dict[str, object] | None = None) -> list[str]:
-    """``python -m <module> --ros-args --params-file F ... -p name:=value ...``."""
-    argv = [sys.executable, "-m", module, "--ros-args"]
+    """``python -m rotor_sim.ros.node_launch <module> --ros-args --params-file F ... -p name:=value ...``:
+    ``python -m <module>``, with a stop signal during its imports kept (:mod:`rotor_sim.ros.node_launch`)."""
+    argv = [sys.executable, "-m", "rotor_sim.ros.node_launch", module, "--ros-args"]
     for f in params_files:
         argv += ["--params-file", str(f)]
     for k, v in (overrides or {}).items():
