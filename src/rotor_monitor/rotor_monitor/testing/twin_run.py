@@ -62,7 +62,9 @@ class TwinRun:
     Leaving the block waits for the run to end by itself (at most ``timeout_s``: by default
     :func:`default_timeout_s`); when the block raises, the run is stopped at once and the exception
     goes on.  Either way the run's process group gets SIGINT (its own orderly stop: it stops its
-    nodes and writes its summary), SIGTERM after ``grace_s`` and SIGKILL 5 s later; then the
+    nodes and writes its summary), SIGTERM after ``grace_s`` (90 s: longer than the run's own stop of a
+    node that ignores SIGINT, its 10 s grace and the simulator's 60 s flush, then SIGTERM and SIGKILL 3 s
+    apart, so the run still writes its summary) and SIGKILL 5 s later; then the
     processes started with :meth:`start_process` are stopped, and any process still carrying the
     run's mark (a node, a viewer it spawned, anything started with ``env``) is ended."""
 
@@ -70,7 +72,7 @@ class TwinRun:
                  controller: str = "builtin", lockstep: bool = True, duration_s: float = 5.0,
                  out_dir: str | os.PathLike | None = None, record: bool = True, rerun: str = "save",
                  extra_args: Sequence[str] = (), domain_id: int | None = None, timeout_s: float | None = None,
-                 grace_s: float = 60.0):
+                 grace_s: float = 90.0):
         if controller not in CONTROLLERS:
             raise ValueError(f"controller={controller!r}: expected one of {CONTROLLERS}")
         if not duration_s > 0:
