@@ -16,6 +16,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from rotor_sim.model.params import ParameterError, describe_range, field_specs
+from rotor_sim.ros import node_launch
 from rotor_sim.ros.parameters import Option
 from rotor_sim.ros.twin_node import TwinNode
 
@@ -31,7 +32,7 @@ class _StopSignals:
     timeout never came (a monitor that ignored SIGINT for 8 s was killed, its bag unclosed)."""
 
     def __init__(self):
-        self.pending: list[int] = []
+        self.pending: list[int] = list(node_launch.HELD)  # what came during the imports (node_launch)
         self.done = Future()  # set on a signal, or when the node's ``finished`` is
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
@@ -112,6 +113,8 @@ def run_node(node_class: type[TwinNode], prog: str, doc: str, args=None) -> int:
     # comes while the node is being built waits until it is up (a node that opened files in its
     # constructor then still finishes them on the way out), and a second one cannot cut on_exit short
     stop = _StopSignals()
+    if stop.pending:  # asked to stop while the node's modules were imported: nothing is started yet
+        return 128 + stop.pending[0]
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # rclpy's RCLError: a missing or broken --params-file, a bad --ros-args
