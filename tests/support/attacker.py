@@ -6,8 +6,7 @@ One rclpy node (``--name``, default ``attacker``) on the environment's ROS domai
 the twin's own topics with the topic table's types and QoS, the messages of the attacks named
 (:data:`ATTACKS`): ``--rate`` rounds per second (0: as fast as it can: a flood), each round one
 message of every attack.  It follows the run on /rotor/displacement, so an attack can aim at the
-sample now in flight (``k``, the newest displacement of the simulator's it saw: the periodic attacks begin
-with the first one, its publishers are there from the start); the attacks of :data:`ON_SAMPLE`
+sample now in flight (``k``, the newest displacement seen); the attacks of :data:`ON_SAMPLE`
 answer each displacement as it arrives instead, racing the real controller.  With
 ``--after-samples K`` its publishers appear only once it has seen sample K (an attacker that
 joins a running loop).  It prints
@@ -176,9 +175,9 @@ def main(argv=None) -> int:
         while time.monotonic() - t0 < args.duration:
             ex.spin_once(timeout_sec=pause if racing else 0.0)
             drain(ex)
-            if periodic and pubs and newest[0] >= 0:  # aimed at the sample in flight: once there is one
+            if periodic and pubs:
                 for attack in periodic:
-                    send(attack(newest[0]))
+                    send(attack(max(newest[0], 0)))
                 rounds += 1
                 if pause and not racing:
                     time.sleep(pause)
