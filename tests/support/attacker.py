@@ -43,8 +43,6 @@ from sensor_msgs.msg import JointState
 P = TwinParams()
 T_NS = period_ns(P.controller.rate_hz)
 C0 = P.amb.air_gap_m
-#: beyond this the displacement it hears is one of its own attacks (the simulator's stay within ~1.2 c0)
-OWN_X_M = 2 * C0
 FAR = 10**6  # periods ahead
 MAX_SEC = 2**31 - 1
 GOOD = [1.0, 1.0, 1.0, 1.0]  # within every bound
@@ -155,8 +153,6 @@ def main(argv=None) -> int:
 
     def on_sample(msg):
         seen[0] += 1
-        if not abs(msg.point.x) <= OWN_X_M:  # its own displacements (1,000 m, 5 c0): it follows the simulator's
-            return  # (following its own one-ahead ones, it counted up from 1 before the run: a run of its own)
         ns = ns_from_stamp(msg.header.stamp)
         if ns >= 0 and ns % T_NS == 0 and ns // T_NS > newest[0]:
             newest[0] = ns // T_NS
