@@ -27,11 +27,10 @@ def main(argv: list[str] | None = None) -> int:
     if len(argv) < 2 or argv[1] in ("-h", "--help"):
         print(__doc__.strip().split("\n\n")[0])
         return 0 if len(argv) >= 2 else 2
-    held: list[int] = []
+    # run as ``-m``, this file is ``__main__``: note into the list of the module the nodes import by name
+    held = importlib.import_module("rotor_sim.ros.node_launch").HELD
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda signum, _frame: held.append(signum))
-    # run as ``-m``, this file is ``__main__``: the nodes read the list of the module by its name
-    importlib.import_module("rotor_sim.ros.node_launch").HELD = held
     sys.argv = [argv[1], *argv[2:]]  # run_module puts the module's path first, as -m does
     runpy.run_module(argv[1], run_name="__main__", alter_sys=True)
     return 0
